@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.20)
+project(covprop VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Tests, benchmarks and the command-line tool are on by default only when covprop is the
+# top-level project (not when it is added with add_subdirectory by a consumer).
+set(_covprop_top OFF)
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(_covprop_top ON)
+endif()
+option(COVPROP_BUILD_TESTS "Build the GoogleTest suite" ${_covprop_top})
+option(COVPROP_BUILD_BENCHMARKS "Build the Google Benchmark suite" ${_covprop_top})
+option(COVPROP_BUILD_CLI "Build the covprop command-line tool" ON)
+
+include(GNUInstallDirs)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+set(BLA_VENDOR OpenBLAS)
+find_package(BLAS REQUIRED)
+find_package(LAPACK REQUIRED)
+find_package(TBB REQUIRED)
+find_package(SuiteSparse REQUIRED COMPONENTS CHOLMOD UMFPACK BTF AMD)
+
+# The one library consumers link: covprop::covprop. core/ and solvers/ add their sources to it.
+add_library(covprop)
+add_library(covprop::covprop ALIAS covprop)
+set_target_properties(covprop PROPERTIES EXPORT_NAME covprop)
+target_compile_features(covprop PUBLIC cxx_std_20)
+target_link_libraries(covprop
+  PUBLIC Eigen3::Eigen
+  PRIVATE LAPACK::LAPACK BLAS::BLAS TBB::tbb SuiteSparse::CHOLMOD SuiteSparse::UMFPACK
+          SuiteSparse::BTF SuiteSparse::AMD)
+# Eigen forwards large products to OpenBLAS dgemm inside the library.
+target_compile_definitions(covprop PRIVATE EIGEN_USE_BLAS)
+target_compile_options(covprop PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+add_subdirectory(core)
+add_subdirectory(solvers)
+
+if(COVPROP_BUILD_CLI)
+  add_subdirectory(cli)
+endif()
+if(COVPROP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(COVPROP_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+include(cmake/CovpropInstall.cmake)

@@ -1,0 +1,15 @@
+# covprop-bench: covprop's dense Lyapunov methods against SLICOT SB03MD (see docs/benchmarks.md;
+# scripts/bench builds, runs and writes the report). SLICOT is linked here only, never into the
+# library.
+find_package(benchmark REQUIRED)
+find_library(SLICOT_LIBRARY NAMES slicot DOC "SLICOT (Fortran), reference for covprop-bench")
+if(NOT SLICOT_LIBRARY)
+  message(FATAL_ERROR
+    "covprop-bench needs SLICOT (Debian: libslicot-dev); set SLICOT_LIBRARY to libslicot, "
+    "or configure with -DCOVPROP_BUILD_BENCHMARKS=OFF")
+endif()
+
+add_executable(covprop-bench lyapunov_bench.cpp reference_bench.cpp)
+target_link_libraries(covprop-bench PRIVATE
+  covprop::covprop benchmark::benchmark ${SLICOT_LIBRARY} LAPACK::LAPACK BLAS::BLAS)
+target_compile_options(covprop-bench PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

@@ -1,0 +1,252 @@
+/// \file
+/// covprop-bench: covprop's dense Lyapunov/Stein methods against SLICOT SB03MD, with LAPACK
+/// dgees and BLAS dgemm as context, on identical deterministic problems (bench_support.hpp).
+///
+/// Cases (all wall-clock, milliseconds, n = 50 ... 1000 capped by --max-n / COVPROP_BENCH_MAX_N):
+///   covprop/<kind>/<method>/equal/n:N     refinement_steps = 0, estimate_condition = 0: the same
+///                                         work as SB03MD with JOB='X' (solution only)
+///   covprop/<kind>/<method>/defaults/n:N  the library's default options (what `covprop lyap` does)
+///   covprop_phase/<kind>/compute|solve    LyapunovSolver::compute (Schur, analysis) and solve
+///                                         (given the factorization), bartels-stewart, equal work
+///   sb03md, sb03md_sep, sb03md_fact_f, dgees, dgemm   the reference cases (reference_bench.cpp)
+/// Counters: relative_residual (CONTRACTS.md, recomputed here with BLAS, not the library's own
+/// number), reported_residual (the library's), iterations, refinement_steps, library_seconds
+/// (LyapunovSummary::seconds), diff_vs_sb03md (||P - P_sb03md||_F / ||P_sb03md||_F).
+/// Ratios against SB03MD are formed from one run's JSON by scripts/bench.
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "bench_support.hpp"
+#include "covprop/solvers/lyapunov.hpp"
+
+namespace covprop::bench {
+namespace {
+
+struct MethodCase {
+  LyapunovMethod method;
+  const char* name;      // as the command-line tool spells it
+  bool continuous_only;  // the sign function treats stable continuous problems only
+  bool factor;           // benchmark the factor solve (Q = B B^T, P = L L^T)
+};
+
+constexpr MethodCase kMethods[] = {
+    {LyapunovMethod::kBartelsStewart, "bartels-stewart", false, false},
+    {LyapunovMethod::kHammarling, "hammarling", false, true},
+    {LyapunovMethod::kSmith, "smith", false, false},
+    {LyapunovMethod::kDoubling, "doubling", false, false},
+    {LyapunovMethod::kSign, "sign", true, false},
+    {LyapunovMethod::kAuto, "auto", false, false},
+};
+
+const std::vector<int> kAllSizes = {50, 100, 200, 500, 1000};
+
+LyapunovOptions MakeOptions(LyapunovMethod method, bool equal_work) {
+  LyapunovOptions options;
+  options.method = method;
+  if (equal_work) {
+    // SB03MD with JOB='X' neither refines nor estimates a condition number.
+    options.refinement_steps = 0;
+    options.estimate_condition = 0;
+  }
+  return options;
+}
+
+/// Counters shared by every covprop case, from the last solve's P and summary.
+void ReportSolution(benchmark::State& state, EquationKind kind, const Problem& problem,
+                    const Matrix& P, const LyapunovSummary& summary) {
+  const double residual = ContractResidual(kind, problem.A, problem.Q, P);
+  const Matrix& reference = ReferenceSolution(kind, problem.n);
+  state.counters["relative_residual"] = residual;
+  state.counters["reported_residual"] = summary.relative_residual;
+  state.counters["iterations"] = summary.iterations;
+  state.counters["refinement_steps"] = summary.refinement_steps;
+  state.counters["library_seconds"] = summary.seconds;
+  state.counters["diff_vs_sb03md"] = (P - reference).norm() / reference.norm();
+  std::string label = std::string("used=") + ToString(summary.method);
+  if (!(residual <= kResidualSanityLimit)) label += " RESIDUAL-ABOVE-1e-10";
+  state.SetLabel(label);
+}
+
+void RunCovprop(benchmark::State& state, EquationKind kind, MethodCase method, bool equal_work) {
+  const int n = static_cast<int>(state.range(0));
+  const Problem& problem = GetProblem(kind, n);
+  const LyapunovOptions options = MakeOptions(method.method, equal_work);
+  Matrix P;
+  Matrix L;
+  LyapunovSummary summary;
+  try {
+    for (auto _ : state) {
+      if (method.factor) {
+        // The whole factor pipeline, Schur form included, as SB03MD does it.
+        LyapunovSolver solver(kind, options);
+        solver.compute(problem.A);
+        solver.solveFactor(problem.B, &L);
+        summary = solver.summary();
+        benchmark::DoNotOptimize(L.data());
+      } else {
+        summary = SolveLyapunov(kind, problem.A, problem.Q, &P, options);
+        benchmark::DoNotOptimize(P.data());
+      }
+      benchmark::ClobberMemory();
+      if (summary.status != SolveStatus::kSuccess) break;
+    }
+  } catch (const std::exception& error) {
+    state.SkipWithError((std::string("exception: ") + error.what()).c_str());
+    return;
+  }
+  if (summary.status != SolveStatus::kSuccess) {
+    state.SkipWithError(
+        (std::string(ToString(summary.status)) + ": " + summary.message).c_str());
+    return;
+  }
+  if (method.factor) P = MultiplyABt(L, L);
+  ReportSolution(state, kind, problem, P, summary);
+}
+
+/// The two phases of a Bartels-Stewart solve, to see where the time goes: compute() (real Schur
+/// form and spectrum analysis; compare with dgees) and solve() (transformation, quasi-triangular
+/// solve, back-transformation, residual; compare with sb03md_fact_f).
+void RunPhase(benchmark::State& state, EquationKind kind, bool solve_phase) {
+  const int n = static_cast<int>(state.range(0));
+  const Problem& problem = GetProblem(kind, n);
+  const LyapunovOptions options = MakeOptions(LyapunovMethod::kBartelsStewart, true);
+  Matrix P;
+  try {
+    LyapunovSolver solver(kind, options);
+    if (solve_phase) {
+      solver.compute(problem.A);
+      if (solver.info() != SolveStatus::kSuccess) {
+        state.SkipWithError(("compute: " + solver.summary().message).c_str());
+        return;
+      }
+      for (auto _ : state) {
+        solver.solve(problem.Q, &P);
+        benchmark::DoNotOptimize(P.data());
+        benchmark::ClobberMemory();
+      }
+    } else {
+      for (auto _ : state) {
+        solver.compute(problem.A);
+        benchmark::ClobberMemory();
+      }
+      solver.solve(problem.Q, &P);
+    }
+    if (solver.info() != SolveStatus::kSuccess) {
+      state.SkipWithError((std::string(ToString(solver.info())) + ": " +
+                           solver.summary().message).c_str());
+      return;
+    }
+    ReportSolution(state, kind, problem, P, solver.summary());
+  } catch (const std::exception& error) {
+    state.SkipWithError((std::string("exception: ") + error.what()).c_str());
+  }
+}
+
+void RegisterCovpropBenchmarks(const std::vector<int>& sizes) {
+  for (EquationKind kind : {EquationKind::kContinuous, EquationKind::kDiscrete}) {
+    const std::string k = KindName(kind);
+    for (const MethodCase& method : kMethods) {
+      if (method.continuous_only && kind != EquationKind::kContinuous) continue;
+      for (bool equal_work : {true, false}) {
+        const std::string name = "covprop/" + k + "/" + method.name + "/" +
+                                 (equal_work ? "equal" : "defaults");
+        Configure(benchmark::RegisterBenchmark(
+                      name.c_str(),
+                      [kind, method, equal_work](benchmark::State& s) {
+                        RunCovprop(s, kind, method, equal_work);
+                      }),
+                  sizes);
+      }
+    }
+    for (bool solve_phase : {false, true}) {
+      const std::string name =
+          "covprop_phase/" + k + "/bartels-stewart/" + (solve_phase ? "solve" : "compute");
+      Configure(benchmark::RegisterBenchmark(
+                    name.c_str(),
+                    [kind, solve_phase](benchmark::State& s) { RunPhase(s, kind, solve_phase); }),
+                sizes);
+    }
+  }
+}
+
+/// Parses a size cap; false unless the whole text is a number >= 1.
+bool ParseMaxN(const char* text, int* value) {
+  if (text == nullptr || *text == '\0') return false;
+  errno = 0;
+  char* end = nullptr;
+  const long parsed = std::strtol(text, &end, 10);
+  if (errno != 0 || *end != '\0' || parsed < 1 || parsed > 1000000) return false;
+  *value = static_cast<int>(parsed);
+  return true;
+}
+
+}  // namespace
+}  // namespace covprop::bench
+
+int main(int argc, char** argv) {
+  using namespace covprop::bench;
+  // Size cap: --max-n=N (or --max_n=N) beats COVPROP_BENCH_MAX_N beats 1000. The flag is ours,
+  // so it is removed before Google Benchmark sees the arguments.
+  int max_n = 1000;
+  if (const char* env = std::getenv("COVPROP_BENCH_MAX_N"); env != nullptr && *env != '\0') {
+    if (!ParseMaxN(env, &max_n)) {
+      std::fprintf(stderr, "covprop-bench: COVPROP_BENCH_MAX_N='%s' is not a whole number >= 1\n",
+                   env);
+      return 2;
+    }
+  }
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    const char* arg = argv[i];
+    const char* value = nullptr;
+    if (std::strncmp(arg, "--max-n=", 8) == 0 || std::strncmp(arg, "--max_n=", 8) == 0) {
+      value = arg + 8;
+    } else if (std::strcmp(arg, "--max-n") == 0 || std::strcmp(arg, "--max_n") == 0) {
+      value = i + 1 < argc ? argv[++i] : "";
+    } else {
+      argv[kept++] = argv[i];
+      continue;
+    }
+    if (!ParseMaxN(value, &max_n)) {
+      std::fprintf(stderr, "covprop-bench: --max-n needs a whole number >= 1, got '%s'\n", value);
+      return 2;
+    }
+  }
+  argc = kept;
+  argv[argc] = nullptr;
+
+  std::vector<int> sizes;
+  for (int n : kAllSizes) {
+    if (n <= max_n) sizes.push_back(n);
+  }
+  if (sizes.empty()) {
+    std::fprintf(stderr, "covprop-bench: --max-n=%d leaves no size (smallest is %d)\n", max_n,
+                 kAllSizes.front());
+    return 2;
+  }
+  std::string size_list;
+  for (int n : sizes) {
+    if (!size_list.empty()) size_list += ',';
+    size_list += std::to_string(n);
+  }
+  benchmark::AddCustomContext("covprop_sizes", size_list);
+  benchmark::AddCustomContext("blas_threads", std::to_string(BlasThreads()));
+
+  // Reference cases first: SB03MD's verification then fails (and aborts) before anything else.
+  RegisterReferenceBenchmarks(sizes);
+  RegisterCovpropBenchmarks(sizes);
+
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

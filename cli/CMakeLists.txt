@@ -1,0 +1,15 @@
+# The covprop command-line tool: build/bin/covprop. One translation unit per command.
+find_package(CLI11 CONFIG REQUIRED)
+
+add_executable(covprop_cli
+  main.cpp
+  common.cpp
+  command_lyap.cpp
+  command_show.cpp
+)
+set_target_properties(covprop_cli PROPERTIES OUTPUT_NAME covprop)
+target_link_libraries(covprop_cli PRIVATE covprop::covprop CLI11::CLI11)
+target_compile_definitions(covprop_cli PRIVATE COVPROP_VERSION="${PROJECT_VERSION}")
+target_compile_options(covprop_cli PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+
+# Installed by cmake/CovpropInstall.cmake (bin/covprop).

@@ -1,0 +1,22 @@
+#pragma once
+/// \file
+/// The table of `covprop` commands. Each command is one translation unit (command_<name>.cpp)
+/// that registers its arguments on the subcommand it is given and returns the action main()
+/// runs once the whole command line has parsed. Adding a command: write command_<name>.cpp,
+/// declare its Setup function here, add one row to kCommands in main.cpp and the file to
+/// cli/CMakeLists.txt.
+
+#include "common.hpp"
+
+namespace CLI {
+class App;
+}
+
+namespace covprop::cli {
+
+/// `covprop lyap continuous|discrete A.mtx Q.mtx ...`: dense Lyapunov/Stein equations.
+CommandAction SetupLyap(CLI::App* command);
+/// `covprop show P.mtx`: readable print of a matrix, with sigmas and correlations.
+CommandAction SetupShow(CLI::App* command);
+
+}  // namespace covprop::cli

@@ -1,0 +1,722 @@
+// The public dense Lyapunov/Stein façade: validation, analysis of A (Schur form, eigenvalues,
+// stability, uniqueness), method choice, dispatch, iterative refinement and the summary.
+#include "covprop/solvers/lyapunov.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include "covprop/core/extended_precision.hpp"
+#include "covprop/solvers/internal/bartels_stewart.hpp"
+#include "covprop/solvers/internal/condition.hpp"
+#include "covprop/solvers/internal/hammarling.hpp"
+#include "covprop/solvers/internal/iterative.hpp"
+#include "covprop/solvers/internal/schur.hpp"
+
+namespace covprop {
+
+using Eigen::Index;
+
+// ---- names ---------------------------------------------------------------------------------
+
+const char* ToString(EquationKind kind) {
+  return kind == EquationKind::kContinuous ? "continuous" : "discrete";
+}
+
+const char* ToString(LyapunovMethod method) {
+  switch (method) {
+    case LyapunovMethod::kAuto: return "auto";
+    case LyapunovMethod::kBartelsStewart: return "bartels-stewart";
+    case LyapunovMethod::kHammarling: return "hammarling";
+    case LyapunovMethod::kSmith: return "smith";
+    case LyapunovMethod::kDoubling: return "doubling";
+    case LyapunovMethod::kSign: return "sign";
+  }
+  return "unknown";
+}
+
+const char* ToString(SolveStatus status) {
+  switch (status) {
+    case SolveStatus::kSuccess: return "success";
+    case SolveStatus::kNoUniqueSolution: return "no-unique-solution";
+    case SolveStatus::kNotConverged: return "not-converged";
+    case SolveStatus::kNotApplicable: return "not-applicable";
+    case SolveStatus::kNumericalFailure: return "numerical-failure";
+  }
+  return "unknown";
+}
+
+bool FromString(const std::string& text, EquationKind* kind) {
+  if (text == "continuous") return *kind = EquationKind::kContinuous, true;
+  if (text == "discrete") return *kind = EquationKind::kDiscrete, true;
+  return false;
+}
+
+bool FromString(const std::string& text, LyapunovMethod* method) {
+  for (LyapunovMethod m : {LyapunovMethod::kAuto, LyapunovMethod::kBartelsStewart,
+                           LyapunovMethod::kHammarling, LyapunovMethod::kSmith,
+                           LyapunovMethod::kDoubling, LyapunovMethod::kSign}) {
+    if (text == ToString(m)) return *method = m, true;
+  }
+  return false;
+}
+
+std::vector<std::string> LyapunovMethodNames() {
+  return {"auto", "bartels-stewart", "hammarling", "smith", "doubling", "sign"};
+}
+
+bool LyapunovOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (!(tolerance > 0.0 && tolerance < 1.0)) return fail("tolerance must be in (0, 1)");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (max_smith_iterations < 1) return fail("max_smith_iterations must be >= 1");
+  if (!(cayley_shift >= 0.0) || !std::isfinite(cayley_shift))
+    return fail("cayley_shift must be a finite number >= 0 (0 = automatic)");
+  if (refinement_steps < -1) return fail("refinement_steps must be -1 (auto), 0 or positive");
+  if (refinement_auto_limit < 0) return fail("refinement_auto_limit must be >= 0");
+  if (estimate_condition < -1 || estimate_condition > 1)
+    return fail("estimate_condition must be -1 (auto), 0 or 1");
+  if (condition_auto_limit < 0) return fail("condition_auto_limit must be >= 0");
+  if (!(singularity_tolerance >= 0.0 && singularity_tolerance < 1.0))
+    return fail("singularity_tolerance must be in [0, 1) (0 = default)");
+  return true;
+}
+
+// ---- reports -------------------------------------------------------------------------------
+
+namespace {
+
+std::string Num(double v, int digits = 3) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+std::string ComplexString(std::complex<double> z) {
+  if (z.imag() == 0.0) return Num(z.real(), 6);
+  return Num(z.real(), 6) + (z.imag() < 0 ? "-" : "+") + Num(std::abs(z.imag()), 6) + "i";
+}
+
+}  // namespace
+
+std::string LyapunovSummary::BriefReport() const {
+  std::ostringstream s;
+  s << "covprop lyap " << ToString(kind) << (generalized ? " (generalized)" : "") << ", n = " << n
+    << ", method " << ToString(method) << ": " << ToString(status);
+  if (status == SolveStatus::kSuccess) {
+    s << ", relative residual " << Num(relative_residual);
+    if (iterations > 0) s << ", " << iterations << " iterations";
+  } else if (!message.empty()) {
+    s << " (" << message << ")";
+  }
+  s << ", " << Num(seconds) << " s";
+  if (!warnings.empty()) s << ", " << warnings.size() << " warning(s)";
+  return s.str();
+}
+
+std::string LyapunovSummary::FullReport() const {
+  std::ostringstream s;
+  s << "Lyapunov solve summary\n";
+  s << "  equation           " << ToString(kind)
+    << (kind == EquationKind::kContinuous ? (generalized ? ": A P E' + E P A' + Q = 0"
+                                                         : ": F P + P F' + Q = 0")
+                                          : (generalized ? ": A P A' - E P E' + Q = 0"
+                                                         : ": P = A P A' + Q"))
+    << "\n";
+  s << "  n                  " << n << "\n";
+  s << "  method             " << ToString(method) << "\n";
+  s << "  status             " << ToString(status) << (message.empty() ? "" : ": " + message)
+    << "\n";
+  s << "  relative residual  " << Num(relative_residual) << "\n";
+  s << "  iterations         " << iterations << "\n";
+  s << "  refinement steps   " << refinement_steps << "\n";
+  s << "  sep estimate       " << (std::isnan(sep_estimate) ? "not estimated" : Num(sep_estimate))
+    << "\n";
+  s << "  rcond estimate     "
+    << (std::isnan(rcond_estimate) ? "not estimated" : Num(rcond_estimate)) << "\n";
+  s << "  stable             " << (stable ? "yes" : "no") << "\n";
+  s << "  covariance         " << (is_covariance ? "yes (stable, Q symmetric PSD)" : "no") << "\n";
+  s << "  time               " << Num(seconds) << " s\n";
+  for (const auto& [a, b] : offending_eigenvalues)
+    s << "  offending pair     " << ComplexString(a) << ", " << ComplexString(b) << "\n";
+  for (const auto& w : warnings) s << "  warning            " << w << "\n";
+  return s.str();
+}
+
+// ---- residual ------------------------------------------------------------------------------
+
+double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
+                        const Matrix* E) {
+  const double na = A.norm(), np = P.norm(), nq = Q.norm();
+  if (kind == EquationKind::kContinuous) {
+    Matrix R = Q;
+    double denom;
+    if (E) {
+      const Matrix AP = A * P;
+      const Matrix EP = *E * P;
+      R.noalias() += AP * E->transpose();
+      R.noalias() += EP * A.transpose();
+      denom = 2.0 * na * E->norm() * np + nq;
+    } else {
+      R.noalias() += A * P;
+      R.noalias() += P * A.transpose();
+      denom = 2.0 * na * np + nq;
+    }
+    return denom > 0 ? R.norm() / denom : R.norm();
+  }
+  Matrix R = Q;
+  const Matrix AP = A * P;
+  R.noalias() += AP * A.transpose();
+  double denom;
+  if (E) {
+    const Matrix EP = *E * P;
+    R.noalias() -= EP * E->transpose();
+    const double ne = E->norm();
+    denom = na * na * np + ne * ne * np + nq;
+  } else {
+    R -= P;
+    denom = na * na * np + np + nq;
+  }
+  return denom > 0 ? R.norm() / denom : R.norm();
+}
+
+// ---- solver --------------------------------------------------------------------------------
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+void CheckFinite(const Matrix& M, const char* what) {
+  if (!M.allFinite())
+    throw std::invalid_argument(std::string(what) + " has non-finite entries");
+}
+
+bool IsUpperTriangular(const Matrix& A) {
+  for (Index j = 0; j < A.cols(); ++j)
+    for (Index i = j + 1; i < A.rows(); ++i)
+      if (A(i, j) != 0.0) return false;
+  return true;
+}
+
+}  // namespace
+
+struct LyapunovSolver::Impl {
+  EquationKind kind;
+  LyapunovOptions options;
+  Index n = 0;
+  bool computed = false;
+  bool generalized = false;
+  Matrix A;       // as given
+  Matrix E;       // as given (generalized only)
+  Eigen::PartialPivLU<Matrix> e_lu;
+  Matrix Ahat;    // E^{-1} A (generalized) or A
+  bool have_schur_vectors = false;
+  bool triangular_input = false;  // A already upper triangular: T = A, U = I
+  internal::RealSchurForm schur;
+  SolveStatus analysis_status = SolveStatus::kSuccess;
+  LyapunovSummary analysis;  // filled by compute()
+  double compute_seconds = 0.0;
+  SolveStatus last_status = SolveStatus::kSuccess;
+  LyapunovSummary summary;
+
+  bool IsContinuous() const { return kind == EquationKind::kContinuous; }
+
+  LyapunovMethod Resolve(LyapunovMethod m) const {
+    return m == LyapunovMethod::kAuto ? LyapunovMethod::kBartelsStewart : m;
+  }
+
+  bool NeedsSchurVectors(LyapunovMethod m) const {
+    m = Resolve(m);
+    return m == LyapunovMethod::kBartelsStewart || m == LyapunovMethod::kHammarling;
+  }
+
+  void Analyze();
+  bool EnsureSchurVectors(std::string* error);
+  Matrix TransformQ(const Matrix& Q) const;  // E^{-1} Q E^{-T}
+  SolveStatus Fail(SolveStatus status, const std::string& message, LyapunovMethod method);
+  SolveStatus Solve(const Matrix& Q, Matrix* P, LyapunovMethod method);
+  SolveStatus SolveFactor(const Matrix& B, Matrix* L);
+  SolveStatus SolveCore(LyapunovMethod method, const Matrix& Qhat, bool symmetric, Matrix* P,
+                        int* iterations, std::vector<std::string>* warnings,
+                        std::string* message);
+  void Refine(LyapunovMethod method, const Matrix& Q, bool symmetric, Matrix* P);
+  void Finish(const Matrix& Q, const Matrix& P, Clock::time_point start);
+};
+
+void LyapunovSolver::Impl::Analyze() {
+  analysis = LyapunovSummary{};
+  analysis.kind = kind;
+  analysis.n = static_cast<int>(n);
+  analysis.generalized = generalized;
+  analysis.method = Resolve(options.method);
+  analysis.is_covariance = false;  // only a successful solve can make P a covariance
+  analysis_status = SolveStatus::kSuccess;
+  have_schur_vectors = false;
+  triangular_input = false;
+
+  if (generalized) {
+    e_lu.compute(E);
+    // rcond() of an exactly singular LU is meaningless (division by a zero pivot): look at the
+    // pivots first.
+    const Vector pivots = e_lu.matrixLU().diagonal().cwiseAbs();
+    const double rcond =
+        n == 0 ? 1.0 : (pivots.minCoeff() == 0.0 ? 0.0 : e_lu.rcond());
+    if (!(rcond > 64.0 * std::numeric_limits<double>::epsilon()) || !std::isfinite(rcond)) {
+      analysis_status = SolveStatus::kNumericalFailure;
+      analysis.status = analysis_status;
+      analysis.message = "E is singular or too ill-conditioned to invert (rcond " + Num(rcond) +
+                         "); the pencil has infinite eigenvalues";
+      return;
+    }
+    Ahat = e_lu.solve(A);
+    if (!Ahat.allFinite()) {
+      analysis_status = SolveStatus::kNumericalFailure;
+      analysis.status = analysis_status;
+      analysis.message = "E is singular: E^-1 A overflows";
+      return;
+    }
+    if (rcond < 1e-8)
+      analysis.warnings.push_back("E is ill-conditioned (rcond " + Num(rcond) +
+                                  "): accuracy of the reduction to standard form may suffer");
+  } else {
+    Ahat = A;
+  }
+
+  std::string error;
+  if (IsUpperTriangular(Ahat)) {
+    triangular_input = true;
+    schur.T = Ahat;
+    schur.U.resize(0, 0);
+    schur.eigenvalues = Ahat.diagonal().cast<std::complex<double>>();
+    have_schur_vectors = true;
+  } else if (!internal::ComputeRealSchur(Ahat, &schur, &error,
+                                         NeedsSchurVectors(options.method))) {
+    analysis_status = SolveStatus::kNumericalFailure;
+    analysis.status = analysis_status;
+    analysis.message = "Schur decomposition failed: " + error;
+    return;
+  } else {
+    have_schur_vectors = NeedsSchurVectors(options.method);
+  }
+  analysis.eigenvalues = schur.eigenvalues;
+
+  // Stability.
+  const auto& lambda = schur.eigenvalues;
+  bool stable = true;
+  double worst = IsContinuous() ? -std::numeric_limits<double>::infinity() : 0.0;
+  for (Index i = 0; i < n; ++i) {
+    const double v = IsContinuous() ? lambda(i).real() : std::abs(lambda(i));
+    worst = std::max(worst, v);
+    if (IsContinuous() ? !(v < 0.0) : !(v < 1.0)) stable = false;
+  }
+  analysis.stable = stable;
+
+  // Uniqueness: relative (scale-aware) test on every pair, so that widely spread but distinct
+  // eigenvalues (e.g. -1e-10 and -1e10) are accepted.
+  const double eps = std::numeric_limits<double>::epsilon();
+  const double tau = options.singularity_tolerance > 0 ? options.singularity_tolerance
+                                                       : 64.0 * std::max<Index>(n, 1) * eps;
+  constexpr std::size_t kMaxReported = 8;
+  std::size_t found = 0;
+  for (Index i = 0; i < n; ++i) {
+    for (Index j = i; j < n; ++j) {
+      const std::complex<double> a = lambda(i), b = lambda(j);
+      bool singular;
+      if (IsContinuous()) {
+        singular = std::abs(a + b) <= tau * std::max(std::abs(a), std::abs(b));
+      } else {
+        const std::complex<double> ab = a * b;
+        singular = std::abs(1.0 - ab) <= tau * std::max(1.0, std::abs(ab));
+      }
+      if (singular) {
+        ++found;
+        if (analysis.offending_eigenvalues.size() < kMaxReported)
+          analysis.offending_eigenvalues.emplace_back(a, b);
+      }
+    }
+  }
+  if (found > 0) {
+    analysis_status = SolveStatus::kNoUniqueSolution;
+    analysis.status = analysis_status;
+    const auto& [a, b] = analysis.offending_eigenvalues.front();
+    std::string msg = IsContinuous() ? "eigenvalues " + ComplexString(a) + " and " +
+                                           ComplexString(b) + " give l_i + l_j = 0"
+                                     : "eigenvalues " + ComplexString(a) + " and " +
+                                           ComplexString(b) + " give l_i l_j = 1";
+    if (found > 1) msg += " (" + std::to_string(found) + " such pairs)";
+    analysis.message = msg;
+    return;
+  }
+  if (!stable) {
+    analysis.warnings.push_back(
+        std::string(IsContinuous() ? "F is not stable (max Re(l) = " : "A is not stable (max |l| = ") +
+        Num(worst, 6) + "): P solves the equation but is not a steady-state covariance");
+  }
+}
+
+bool LyapunovSolver::Impl::EnsureSchurVectors(std::string* error) {
+  if (have_schur_vectors) return true;
+  if (!internal::ComputeRealSchur(Ahat, &schur, error, true)) return false;
+  have_schur_vectors = true;
+  return true;
+}
+
+Matrix LyapunovSolver::Impl::TransformQ(const Matrix& Q) const {
+  if (!generalized) return Q;
+  const Matrix X = e_lu.solve(Q);                                   // E^{-1} Q
+  return e_lu.solve(X.transpose()).transpose();                     // (E^{-1} (E^{-1} Q)^T)^T
+}
+
+SolveStatus LyapunovSolver::Impl::Fail(SolveStatus status, const std::string& message,
+                                       LyapunovMethod method) {
+  summary.status = status;
+  summary.message = message;
+  summary.is_covariance = false;
+  summary.method = Resolve(method);
+  last_status = status;
+  return status;
+}
+
+SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix& Qhat,
+                                            bool symmetric, Matrix* P, int* iterations,
+                                            std::vector<std::string>* warnings,
+                                            std::string* message) {
+  *iterations = 0;
+  const double tol = options.tolerance;
+  switch (method) {
+    case LyapunovMethod::kAuto:
+    case LyapunovMethod::kBartelsStewart: {
+      if (!EnsureSchurVectors(message)) return SolveStatus::kNumericalFailure;
+      const Matrix* U = triangular_input ? nullptr : &schur.U;
+      internal::BartelsStewartSolve(IsContinuous(), schur.T, U, Qhat, symmetric, P);
+      return SolveStatus::kSuccess;
+    }
+    case LyapunovMethod::kHammarling: {
+      // Q = B B^T from a symmetric eigendecomposition; Hammarling needs Q PSD.
+      if (!symmetric) {
+        *message = "Hammarling's method needs a symmetric positive semidefinite Q";
+        return SolveStatus::kNotApplicable;
+      }
+      Eigen::SelfAdjointEigenSolver<Matrix> es(Qhat);
+      if (es.info() != Eigen::Success) {
+        *message = "eigendecomposition of Q failed";
+        return SolveStatus::kNumericalFailure;
+      }
+      const double dmax = n ? es.eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+      const double dmin = n ? es.eigenvalues().minCoeff() : 0.0;
+      if (dmin < -64.0 * n * std::numeric_limits<double>::epsilon() * dmax) {
+        *message = "Hammarling's method needs a positive semidefinite Q (smallest eigenvalue " +
+                   Num(dmin) + ")";
+        return SolveStatus::kNotApplicable;
+      }
+      const Matrix B =
+          es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+      if (!EnsureSchurVectors(message)) return SolveStatus::kNumericalFailure;
+      internal::RealSchurForm full = schur;
+      if (triangular_input) full.U = Matrix::Identity(n, n);
+      Matrix L;
+      const bool ok = IsContinuous() ? internal::HammarlingContinuous(full, B, &L, message)
+                                     : internal::HammarlingDiscrete(full, B, &L, message);
+      if (!ok) return SolveStatus::kNotApplicable;
+      P->noalias() = L * L.transpose();
+      return SolveStatus::kSuccess;
+    }
+    case LyapunovMethod::kSmith:
+    case LyapunovMethod::kDoubling: {
+      const bool doubling = method == LyapunovMethod::kDoubling;
+      const int cap = doubling ? options.max_iterations : options.max_smith_iterations;
+      internal::IterationResult r;
+      if (IsContinuous()) {
+        r = internal::CayleyContinuous(Ahat, Qhat, options.cayley_shift, doubling, tol, cap, P);
+      } else {
+        r = doubling ? internal::DoublingStein(Ahat, Qhat, tol, cap, P)
+                     : internal::SmithStein(Ahat, Qhat, tol, cap, P);
+      }
+      *iterations = r.iterations;
+      warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
+      if (!r.converged) {
+        *message = r.message;
+        return SolveStatus::kNotConverged;
+      }
+      return SolveStatus::kSuccess;
+    }
+    case LyapunovMethod::kSign: {
+      if (!IsContinuous()) {
+        *message = "the sign-function method solves continuous equations only";
+        return SolveStatus::kNotApplicable;
+      }
+      const internal::IterationResult r =
+          internal::SignContinuous(Ahat, Qhat, tol, options.max_iterations, P);
+      *iterations = r.iterations;
+      warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
+      if (!r.converged) {
+        *message = r.message;
+        return r.message.find("not stable") != std::string::npos ? SolveStatus::kNotApplicable
+                                                                  : SolveStatus::kNotConverged;
+      }
+      return SolveStatus::kSuccess;
+    }
+  }
+  *message = "unknown method";
+  return SolveStatus::kNumericalFailure;
+}
+
+// Iterative refinement: R = residual of the original equation in double-double; the correction
+// solves the same operator with right-hand side R (through E^{-1} for the generalized form).
+void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool symmetric,
+                                  Matrix* P) {
+  int steps = options.refinement_steps;
+  if (steps < 0) {
+    const bool schur_based = method == LyapunovMethod::kBartelsStewart;
+    steps = (schur_based && n <= options.refinement_auto_limit) ? 2 : 0;
+  }
+  if (steps == 0 || n == 0) return;
+  const Matrix* Ep = generalized ? &E : nullptr;
+  double last_norm = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < steps; ++k) {
+    const Matrix R = IsContinuous() ? ContinuousResidualExtended(A, *P, Q, Ep)
+                                    : DiscreteResidualExtended(A, *P, Q, Ep);
+    const double rnorm = R.norm();
+    if (!std::isfinite(rnorm) || rnorm == 0.0 || rnorm >= last_norm) break;
+    last_norm = rnorm;
+    Matrix D;
+    int iterations = 0;
+    std::vector<std::string> ignored;
+    std::string message;
+    if (SolveCore(method, TransformQ(R), symmetric, &D, &iterations, &ignored, &message) !=
+        SolveStatus::kSuccess)
+      break;
+    summary.iterations += iterations;
+    *P += D;
+    if (symmetric) *P = 0.5 * (*P + P->transpose());
+    ++summary.refinement_steps;
+    if (D.norm() <= std::numeric_limits<double>::epsilon() * P->norm()) break;
+  }
+}
+
+void LyapunovSolver::Impl::Finish(const Matrix& Q, const Matrix& P, Clock::time_point start) {
+  summary.relative_residual = RelativeResidual(kind, A, Q, P, generalized ? &E : nullptr);
+  int want = options.estimate_condition;
+  if (want < 0) want = n <= options.condition_auto_limit ? 1 : 0;
+  if (want == 1 && n > 0) {
+    // The estimate works in the Schur basis; iterative methods may not have one yet.
+    std::string error;
+    if (EnsureSchurVectors(&error)) {
+      const double sep = internal::EstimateSep(IsContinuous(), schur.T);
+      const double tnorm = schur.T.cwiseAbs().colwise().sum().maxCoeff();
+      const double lnorm = IsContinuous() ? 2.0 * tnorm : tnorm * tnorm + 1.0;
+      summary.sep_estimate = sep;
+      summary.rcond_estimate = lnorm > 0 ? sep / lnorm : 1.0;
+      if (summary.rcond_estimate < 1e-10)
+        summary.warnings.push_back("the equation is ill-conditioned (rcond estimate " +
+                                   Num(summary.rcond_estimate) +
+                                   "): the forward error may be large");
+    }
+  }
+  summary.seconds = compute_seconds + Seconds(start);
+}
+
+SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMethod method) {
+  const auto start = Clock::now();
+  summary = analysis;
+  summary.method = Resolve(method);
+  if (analysis_status != SolveStatus::kSuccess) {
+    last_status = analysis_status;
+    summary.seconds = compute_seconds;
+    return analysis_status;
+  }
+  const bool symmetric = Q == Q.transpose();
+  summary.symmetric_q = symmetric;
+  if (!symmetric) {
+    summary.warnings.push_back("Q is not symmetric (relative asymmetry " +
+                               Num((Q - Q.transpose()).norm() / Q.norm()) +
+                               "): solved as given, P is not symmetric");
+  }
+  bool q_psd = false;
+  if (symmetric) {
+    Eigen::LDLT<Matrix> ldlt(Q);
+    const double dmax = n ? ldlt.vectorD().cwiseAbs().maxCoeff() : 0.0;
+    // info() reports NumericalIssue for exactly singular PSD matrices (zero pivots), which
+    // are the common case (G Q G^T of low rank): judge by the pivots alone.
+    q_psd = ldlt.vectorD().allFinite() &&
+            (n == 0 ||
+             ldlt.vectorD().minCoeff() >= -64.0 * n * std::numeric_limits<double>::epsilon() * dmax);
+  }
+  summary.is_covariance = summary.stable && symmetric && q_psd;
+  if (symmetric && !q_psd)
+    summary.warnings.push_back("Q is not positive semidefinite: P is not a covariance");
+
+  const Matrix Qhat = TransformQ(Q);
+  std::string message;
+  int iterations = 0;
+  const SolveStatus st = SolveCore(summary.method, Qhat, symmetric, P, &iterations,
+                                   &summary.warnings, &message);
+  summary.iterations = iterations;
+  if (st != SolveStatus::kSuccess) {
+    summary.seconds = compute_seconds + Seconds(start);
+    return Fail(st, message, summary.method);
+  }
+  if (!P->allFinite()) {
+    summary.seconds = compute_seconds + Seconds(start);
+    return Fail(SolveStatus::kNumericalFailure, "the solution has non-finite entries",
+                summary.method);
+  }
+  Refine(summary.method, Q, symmetric, P);
+  Finish(Q, *P, start);
+  summary.status = SolveStatus::kSuccess;
+  last_status = SolveStatus::kSuccess;
+  return last_status;
+}
+
+SolveStatus LyapunovSolver::Impl::SolveFactor(const Matrix& B, Matrix* L) {
+  const auto start = Clock::now();
+  const Matrix Q = B * B.transpose();
+  LyapunovMethod method = options.method;
+  if (method == LyapunovMethod::kAuto)
+    method = (analysis_status == SolveStatus::kSuccess && analysis.stable)
+                 ? LyapunovMethod::kHammarling
+                 : LyapunovMethod::kBartelsStewart;
+  if (method == LyapunovMethod::kHammarling) {
+    summary = analysis;
+    summary.method = method;
+    if (analysis_status != SolveStatus::kSuccess) {
+      last_status = analysis_status;
+      summary.seconds = compute_seconds;
+      return analysis_status;
+    }
+    std::string error;
+    if (!EnsureSchurVectors(&error))
+      return Fail(SolveStatus::kNumericalFailure, "Schur decomposition failed: " + error, method);
+    internal::RealSchurForm full = schur;
+    if (triangular_input) full.U = Matrix::Identity(n, n);
+    const Matrix Bhat = generalized ? Matrix(e_lu.solve(B)) : B;
+    const bool ok = IsContinuous() ? internal::HammarlingContinuous(full, Bhat, L, &error)
+                                   : internal::HammarlingDiscrete(full, Bhat, L, &error);
+    if (!ok) return Fail(SolveStatus::kNotApplicable, error, method);
+    summary.is_covariance = summary.stable;
+    const Matrix P = (*L) * L->transpose();
+    Finish(Q, P, start);
+    summary.status = SolveStatus::kSuccess;
+    return last_status = SolveStatus::kSuccess;
+  }
+  Matrix P;
+  const SolveStatus st = Solve(Q, &P, method);
+  if (st != SolveStatus::kSuccess) return st;
+  // Factor P = L L^T from its eigendecomposition (P is PSD for stable problems).
+  Eigen::SelfAdjointEigenSolver<Matrix> es(0.5 * (P + P.transpose()));
+  const double dmax = n ? es.eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+  if (n && es.eigenvalues().minCoeff() < -64.0 * n * std::numeric_limits<double>::epsilon() * dmax)
+    return Fail(SolveStatus::kNotApplicable,
+                "P is not positive semidefinite (smallest eigenvalue " +
+                    Num(es.eigenvalues().minCoeff()) + "): it has no real factor",
+                method);
+  *L = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+  summary.seconds = compute_seconds + Seconds(start);
+  return SolveStatus::kSuccess;
+}
+
+LyapunovSolver::LyapunovSolver(EquationKind kind, LyapunovOptions options)
+    : impl_(new Impl{}) {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    delete impl_;
+    throw std::invalid_argument("LyapunovOptions: " + error);
+  }
+  impl_->kind = kind;
+  impl_->options = options;
+}
+
+LyapunovSolver::~LyapunovSolver() { delete impl_; }
+LyapunovSolver::LyapunovSolver(LyapunovSolver&& other) noexcept : impl_(other.impl_) {
+  other.impl_ = nullptr;
+}
+LyapunovSolver& LyapunovSolver::operator=(LyapunovSolver&& other) noexcept {
+  std::swap(impl_, other.impl_);
+  return *this;
+}
+
+LyapunovSolver& LyapunovSolver::compute(const Matrix& A) {
+  if (A.rows() != A.cols())
+    throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
+                                std::to_string(A.cols()) + ")");
+  CheckFinite(A, "A");
+  const auto start = Clock::now();
+  impl_->n = A.rows();
+  impl_->A = A;
+  impl_->E.resize(0, 0);
+  impl_->generalized = false;
+  impl_->Analyze();
+  impl_->computed = true;
+  impl_->compute_seconds = Seconds(start);
+  impl_->analysis.seconds = impl_->compute_seconds;
+  impl_->summary = impl_->analysis;
+  impl_->last_status = impl_->analysis_status;
+  return *this;
+}
+
+LyapunovSolver& LyapunovSolver::compute(const Matrix& A, const Matrix& E) {
+  if (A.rows() != A.cols())
+    throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
+                                std::to_string(A.cols()) + ")");
+  if (E.rows() != A.rows() || E.cols() != A.cols())
+    throw std::invalid_argument("E must have the size of A");
+  CheckFinite(A, "A");
+  CheckFinite(E, "E");
+  const auto start = Clock::now();
+  impl_->n = A.rows();
+  impl_->A = A;
+  impl_->E = E;
+  impl_->generalized = true;
+  impl_->Analyze();
+  impl_->computed = true;
+  impl_->compute_seconds = Seconds(start);
+  impl_->analysis.seconds = impl_->compute_seconds;
+  impl_->summary = impl_->analysis;
+  impl_->last_status = impl_->analysis_status;
+  return *this;
+}
+
+SolveStatus LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
+  if (!impl_->computed) throw std::logic_error("LyapunovSolver::solve before compute");
+  if (Q.rows() != impl_->n || Q.cols() != impl_->n)
+    throw std::invalid_argument("Q must be " + std::to_string(impl_->n) + " x " +
+                                std::to_string(impl_->n));
+  CheckFinite(Q, "Q");
+  return impl_->Solve(Q, P, impl_->options.method);
+}
+
+SolveStatus LyapunovSolver::solveFactor(const Matrix& B, Matrix* L) {
+  if (!impl_->computed) throw std::logic_error("LyapunovSolver::solveFactor before compute");
+  if (B.rows() != impl_->n)
+    throw std::invalid_argument("B must have " + std::to_string(impl_->n) + " rows");
+  CheckFinite(B, "B");
+  return impl_->SolveFactor(B, L);
+}
+
+SolveStatus LyapunovSolver::info() const { return impl_->last_status; }
+const LyapunovSummary& LyapunovSolver::summary() const { return impl_->summary; }
+const LyapunovOptions& LyapunovSolver::options() const { return impl_->options; }
+
+LyapunovSummary SolveLyapunov(EquationKind kind, const Matrix& A, const Matrix& Q, Matrix* P,
+                              const LyapunovOptions& options, const Matrix* E) {
+  LyapunovSolver solver(kind, options);
+  if (E) solver.compute(A, *E);
+  else solver.compute(A);
+  solver.solve(Q, P);
+  return solver.summary();
+}
+
+}  // namespace covprop

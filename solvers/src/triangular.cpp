@@ -1,0 +1,328 @@
+// Quasi-triangular kernels of Bartels-Stewart, solved by recursive blocking (RECSY style):
+// each level splits the larger dimension (never inside a 2x2 Schur block), solves one half,
+// updates the other with a matrix product and recurses. Below kBaseSize a column-oriented
+// substitution with 1x1/2x2 blocks finishes the job. The recurrences are in docs/solvers.md.
+#include "covprop/solvers/internal/triangular.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "covprop/solvers/internal/schur.hpp"
+
+// dsyr2k_ is declared by Eigen's BLAS binding (Eigen/src/misc/blas.h), which the library's
+// EIGEN_USE_BLAS pulls in.
+#ifndef EIGEN_USE_BLAS
+#error "covprop's solvers are built with EIGEN_USE_BLAS"
+#endif
+
+namespace covprop::internal {
+namespace {
+
+constexpr Eigen::Index kBaseSize = 32;
+
+using Eigen::Index;
+
+// Upper triangle of C += alpha (A B^T + B A^T); A and B are n x k with unit inner stride.
+void Syr2kUpper(double alpha, const Matrix& A, const Matrix& B, MatrixRef C) {
+  const int n = static_cast<int>(C.rows()), k = static_cast<int>(A.cols());
+  if (n == 0 || k == 0) return;
+  const int lda = static_cast<int>(A.outerStride()), ldb = static_cast<int>(B.outerStride());
+  const int ldc = static_cast<int>(C.outerStride());
+  const double beta = 1.0;
+  dsyr2k_("U", "N", &n, &k, &alpha, A.data(), &lda, B.data(), &ldb, &beta, C.data(), &ldc);
+}
+
+// Copies the strict upper triangle onto the strict lower one (explicit loop: no aliasing doubt).
+void MirrorUpper(MatrixRef C) {
+  const Index n = C.rows();
+  for (Index j = 0; j < n; ++j)
+    for (Index i = j + 1; i < n; ++i) C(i, j) = C(j, i);
+}
+
+// A split point near the middle that does not cut a 2x2 block of T.
+Index SplitPoint(const ConstMatrixRef& T) {
+  const Index n = T.rows();
+  Index mid = n / 2;
+  if (mid > 0 && mid < n && T(mid, mid - 1) != 0.0) ++mid;
+  return mid;
+}
+
+inline int BlockSize(const ConstMatrixRef& T, Index i) {
+  return (i + 1 < T.rows() && T(i + 1, i) != 0.0) ? 2 : 1;
+}
+
+// Start of the diagonal block that ends at row `end` (exclusive).
+inline Index BlockStartEndingAt(const ConstMatrixRef& T, Index end) {
+  if (end >= 2 && T(end - 1, end - 2) != 0.0) return end - 2;
+  return end - 1;
+}
+
+// Solves the k x k system K x = r (k <= 4) by Gaussian elimination with complete pivoting.
+// Tiny pivots are replaced by smin, as LAPACK's dlasy2 does, so a (near) singular block gives a
+// large but finite answer instead of Inf/NaN; uniqueness is checked before any solve.
+void SolveSmall(int k, double K[4][4], double r[4], double x[4]) {
+  int col_perm[4] = {0, 1, 2, 3};
+  double scale = 0.0;
+  for (int i = 0; i < k; ++i)
+    for (int j = 0; j < k; ++j) scale = std::max(scale, std::abs(K[i][j]));
+  const double smin =
+      std::max(std::numeric_limits<double>::epsilon() * scale, std::numeric_limits<double>::min());
+  for (int p = 0; p < k; ++p) {
+    int pi = p, pj = p;
+    double best = -1.0;
+    for (int i = p; i < k; ++i)
+      for (int j = p; j < k; ++j)
+        if (std::abs(K[i][j]) > best) best = std::abs(K[i][j]), pi = i, pj = j;
+    if (pi != p) {
+      for (int j = 0; j < k; ++j) std::swap(K[p][j], K[pi][j]);
+      std::swap(r[p], r[pi]);
+    }
+    if (pj != p) {
+      for (int i = 0; i < k; ++i) std::swap(K[i][p], K[i][pj]);
+      std::swap(col_perm[p], col_perm[pj]);
+    }
+    if (std::abs(K[p][p]) < smin) K[p][p] = smin;
+    for (int i = p + 1; i < k; ++i) {
+      const double f = K[i][p] / K[p][p];
+      for (int j = p + 1; j < k; ++j) K[i][j] -= f * K[p][j];
+      r[i] -= f * r[p];
+    }
+  }
+  double y[4];
+  for (int i = k - 1; i >= 0; --i) {
+    double s = r[i];
+    for (int j = i + 1; j < k; ++j) s -= K[i][j] * y[j];
+    y[i] = s / K[i][i];
+  }
+  for (int i = 0; i < k; ++i) x[col_perm[i]] = y[i];
+}
+
+// Tiny block equation on a p x q block (p, q in {1, 2}):
+//   stein == false:  a X + X b^T = R     stein == true:  a X b^T - X = R
+// a is p x p, b is q x q (blocks of T1 and T2). R is overwritten by X.
+template <typename BlockA, typename BlockB, typename BlockR>
+void SolveTinyBlock(const BlockA& a, const BlockB& b, BlockR&& R, bool stein) {
+  const int p = static_cast<int>(a.rows());
+  const int q = static_cast<int>(b.rows());
+  const int k = p * q;
+  double K[4][4] = {};
+  double r[4], x[4];
+  // vec(X) is column-major: index (i, j) -> i + p j.
+  for (int j = 0; j < q; ++j)
+    for (int i = 0; i < p; ++i) {
+      const int row = i + p * j;
+      r[row] = R(i, j);
+      for (int l = 0; l < q; ++l)
+        for (int m = 0; m < p; ++m) {
+          const int col = m + p * l;
+          double v;
+          if (stein) {
+            v = a(i, m) * b(j, l) - (row == col ? 1.0 : 0.0);
+          } else {
+            v = (j == l ? a(i, m) : 0.0) + (i == m ? b(j, l) : 0.0);
+          }
+          K[row][col] = v;
+        }
+    }
+  SolveSmall(k, K, r, x);
+  for (int j = 0; j < q; ++j)
+    for (int i = 0; i < p; ++i) R(i, j) = x[i + p * j];
+}
+
+// ---- Base cases: column-block substitution -------------------------------------------------
+
+// T1 X + X T2^T = C.
+void SylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
+  const Index m = T1.rows(), n = T2.rows();
+  Index jend = n;
+  while (jend > 0) {
+    const Index j = BlockStartEndingAt(T2, jend);
+    const Index q = jend - j;
+    // Columns right of this block are solved: C_J -= X_{:, jend:} * T2(J, jend:)^T.
+    if (jend < n)
+      C.middleCols(j, q).noalias() -=
+          C.rightCols(n - jend) * T2.block(j, jend, q, n - jend).transpose();
+    Index iend = m;
+    while (iend > 0) {
+      const Index i = BlockStartEndingAt(T1, iend);
+      const Index p = iend - i;
+      if (iend < m)
+        C.block(i, j, p, q).noalias() -=
+            T1.block(i, iend, p, m - iend) * C.block(iend, j, m - iend, q);
+      SolveTinyBlock(T1.block(i, i, p, p), T2.block(j, j, q, q), C.block(i, j, p, q), false);
+      iend = i;
+    }
+    jend = j;
+  }
+}
+
+// T1 X T2^T - X = C.
+void SteinSylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
+  const Index m = T1.rows(), n = T2.rows();
+  Matrix W(m, 2), V(m, 2);
+  Index jend = n;
+  while (jend > 0) {
+    const Index j = BlockStartEndingAt(T2, jend);
+    const Index q = jend - j;
+    auto b = T2.block(j, j, q, q);
+    if (jend < n) {
+      // C_J -= T1 * (X_{:, jend:} T2(J, jend:)^T)
+      W.leftCols(q).noalias() = C.rightCols(n - jend) * T2.block(j, jend, q, n - jend).transpose();
+      C.middleCols(j, q).noalias() -= T1 * W.leftCols(q);
+    }
+    Index iend = m;
+    while (iend > 0) {
+      const Index i = BlockStartEndingAt(T1, iend);
+      const Index p = iend - i;
+      if (iend < m) {
+        // R_I -= (T1(I, iend:) X(iend:, J)) b^T
+        V.topLeftCorner(p, q).noalias() =
+            T1.block(i, iend, p, m - iend) * C.block(iend, j, m - iend, q);
+        C.block(i, j, p, q).noalias() -= V.topLeftCorner(p, q) * b.transpose();
+      }
+      SolveTinyBlock(T1.block(i, i, p, p), b, C.block(i, j, p, q), true);
+      iend = i;
+    }
+    jend = j;
+  }
+}
+
+// ---- Recursive drivers ---------------------------------------------------------------------
+
+void SylvesterRec(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
+  const Index m = T1.rows(), n = T2.rows();
+  if (m == 0 || n == 0) return;
+  if (std::max(m, n) <= kBaseSize) return SylvesterBase(T1, T2, C);
+  if (m >= n) {
+    const Index h = SplitPoint(T1);
+    const Index m2 = m - h;
+    // A22 X2 + X2 T2^T = C2 ; A11 X1 + X1 T2^T = C1 - A12 X2
+    SylvesterRec(T1.bottomRightCorner(m2, m2), T2, C.bottomRows(m2));
+    C.topRows(h).noalias() -= T1.topRightCorner(h, m2) * C.bottomRows(m2);
+    SylvesterRec(T1.topLeftCorner(h, h), T2, C.topRows(h));
+  } else {
+    const Index h = SplitPoint(T2);
+    const Index n2 = n - h;
+    // T1 Xb + Xb B22^T = Cb ; T1 Xa + Xa B11^T = Ca - Xb B12^T
+    SylvesterRec(T1, T2.bottomRightCorner(n2, n2), C.rightCols(n2));
+    C.leftCols(h).noalias() -= C.rightCols(n2) * T2.topRightCorner(h, n2).transpose();
+    SylvesterRec(T1, T2.topLeftCorner(h, h), C.leftCols(h));
+  }
+}
+
+void SteinSylvesterRec(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
+  const Index m = T1.rows(), n = T2.rows();
+  if (m == 0 || n == 0) return;
+  if (std::max(m, n) <= kBaseSize) return SteinSylvesterBase(T1, T2, C);
+  if (m >= n) {
+    const Index h = SplitPoint(T1);
+    const Index m2 = m - h;
+    // A22 X2 T2^T - X2 = C2 ; A11 X1 T2^T - X1 = C1 - A12 (X2 T2^T)
+    SteinSylvesterRec(T1.bottomRightCorner(m2, m2), T2, C.bottomRows(m2));
+    const Matrix Y = C.bottomRows(m2) * T2.transpose();
+    C.topRows(h).noalias() -= T1.topRightCorner(h, m2) * Y;
+    SteinSylvesterRec(T1.topLeftCorner(h, h), T2, C.topRows(h));
+  } else {
+    const Index h = SplitPoint(T2);
+    const Index n2 = n - h;
+    // T1 Xb B22^T - Xb = Cb ; T1 Xa B11^T - Xa = Ca - (T1 Xb) B12^T
+    SteinSylvesterRec(T1, T2.bottomRightCorner(n2, n2), C.rightCols(n2));
+    const Matrix Y = T1 * C.rightCols(n2);
+    C.leftCols(h).noalias() -= Y * T2.topRightCorner(h, n2).transpose();
+    SteinSylvesterRec(T1, T2.topLeftCorner(h, h), C.leftCols(h));
+  }
+}
+
+// Symmetric Lyapunov T X + X T^T = C; only the upper triangle of C is read and written at each
+// level (the full block is mirrored before the base case).
+void LyapunovSymRec(const ConstMatrixRef& T, MatrixRef C) {
+  const Index n = T.rows();
+  if (n == 0) return;
+  if (n <= kBaseSize) {
+    MirrorUpper(C);
+    SylvesterBase(T, T, C);
+    return;
+  }
+  const Index h = SplitPoint(T);
+  const Index n2 = n - h;
+  auto T11 = T.topLeftCorner(h, h);
+  auto T12 = T.topRightCorner(h, n2);
+  auto T22 = T.bottomRightCorner(n2, n2);
+  // X22 ; X12 from T11 X12 + X12 T22^T = C12 - T12 X22 ;
+  // X11 from T11 X11 + X11 T11^T = C11 - (T12 X12^T + X12 T12^T).
+  LyapunovSymRec(T22, C.bottomRightCorner(n2, n2));
+  MirrorUpper(C.bottomRightCorner(n2, n2));
+  C.topRightCorner(h, n2).noalias() -= T12 * C.bottomRightCorner(n2, n2);
+  SylvesterRec(T11, T22, C.topRightCorner(h, n2));
+  Syr2kUpper(-1.0, Matrix(T12), Matrix(C.topRightCorner(h, n2)), C.topLeftCorner(h, h));
+  LyapunovSymRec(T11, C.topLeftCorner(h, h));
+}
+
+// Symmetric Stein T X T^T - X = C (upper triangle, as above).
+void SteinSymRec(const ConstMatrixRef& T, MatrixRef C) {
+  const Index n = T.rows();
+  if (n == 0) return;
+  if (n <= kBaseSize) {
+    MirrorUpper(C);
+    SteinSylvesterBase(T, T, C);
+    return;
+  }
+  const Index h = SplitPoint(T);
+  const Index n2 = n - h;
+  auto T11 = T.topLeftCorner(h, h);
+  auto T12 = T.topRightCorner(h, n2);
+  auto T22 = T.bottomRightCorner(n2, n2);
+  // X22 ; X12: T11 X12 T22^T - X12 = C12 - (T12 X22) T22^T ;
+  // X11: T11 X11 T11^T - X11 = C11 - (W T12^T + T12 W^T), W = T11 X12 + T12 X22 / 2.
+  SteinSymRec(T22, C.bottomRightCorner(n2, n2));
+  MirrorUpper(C.bottomRightCorner(n2, n2));
+  Matrix N = T12 * C.bottomRightCorner(n2, n2);
+  C.topRightCorner(h, n2).noalias() -= N * T22.transpose();
+  SteinSylvesterRec(T11, T22, C.topRightCorner(h, n2));
+  Matrix W = T11 * C.topRightCorner(h, n2);
+  W += 0.5 * N;
+  Syr2kUpper(-1.0, Matrix(T12), W, C.topLeftCorner(h, h));
+  SteinSymRec(T11, C.topLeftCorner(h, h));
+}
+
+// J M J with J the reversal permutation.
+Matrix Reverse(const ConstMatrixRef& M) { return M.reverse(); }
+
+}  // namespace
+
+void SolveSylvesterTriangular(ConstMatrixRef T1, ConstMatrixRef T2, MatrixRef C) {
+  SylvesterRec(T1, T2, C);
+}
+
+void SolveSteinSylvesterTriangular(ConstMatrixRef T1, ConstMatrixRef T2, MatrixRef C) {
+  SteinSylvesterRec(T1, T2, C);
+}
+
+void SolveLyapunovTriangular(ConstMatrixRef T, MatrixRef C, bool symmetric) {
+  if (!symmetric) return SylvesterRec(T, T, C);
+  LyapunovSymRec(T, C);
+  MirrorUpper(C);
+}
+
+void SolveSteinTriangular(ConstMatrixRef T, MatrixRef C, bool symmetric) {
+  if (!symmetric) return SteinSylvesterRec(T, T, C);
+  SteinSymRec(T, C);
+  MirrorUpper(C);
+}
+
+// T^T X + X T = C  <=>  S Y + Y S^T = J C J with S = J T^T J (upper quasi-triangular), Y = J X J.
+void SolveLyapunovTriangularTransposed(ConstMatrixRef T, MatrixRef C, bool symmetric) {
+  const Matrix S = Reverse(T.transpose());
+  Matrix Y = Reverse(C);
+  SolveLyapunovTriangular(S, Y, symmetric);
+  C = Reverse(Y);
+}
+
+void SolveSteinTriangularTransposed(ConstMatrixRef T, MatrixRef C, bool symmetric) {
+  const Matrix S = Reverse(T.transpose());
+  Matrix Y = Reverse(C);
+  SolveSteinTriangular(S, Y, symmetric);
+  C = Reverse(Y);
+}
+
+}  // namespace covprop::internal

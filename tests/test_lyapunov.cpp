@@ -1,0 +1,609 @@
+// The public Lyapunov/Stein façade: seed examples and closed forms, random problems for every
+// method, generalized forms, uniqueness and stability analysis, refinement, condition estimate,
+// options and error paths.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <unsupported/Eigen/KroneckerProduct>
+
+#include "covprop/solvers/lyapunov.hpp"
+#include "test_support.hpp"
+
+namespace covprop {
+namespace {
+
+constexpr EquationKind kC = EquationKind::kContinuous;
+constexpr EquationKind kD = EquationKind::kDiscrete;
+
+LyapunovOptions With(LyapunovMethod m) {
+  LyapunovOptions o;
+  o.method = m;
+  return o;
+}
+
+const LyapunovMethod kAllMethods[] = {LyapunovMethod::kAuto,       LyapunovMethod::kBartelsStewart,
+                                      LyapunovMethod::kHammarling, LyapunovMethod::kSmith,
+                                      LyapunovMethod::kDoubling,   LyapunovMethod::kSign};
+
+bool Applies(LyapunovMethod m, EquationKind k) {
+  return !(m == LyapunovMethod::kSign && k == kD);
+}
+
+Matrix M1(double v) { return Matrix::Constant(1, 1, v); }
+
+// Kronecker-product reference solution (small n only).
+Matrix KroneckerSolve(EquationKind kind, const Matrix& A, const Matrix& Q) {
+  const Eigen::Index n = A.rows();
+  const Matrix I = Matrix::Identity(n, n);
+  Matrix K = kind == kC ? Matrix(Eigen::kroneckerProduct(I, A) + Eigen::kroneckerProduct(A, I))
+                        : Matrix(Eigen::kroneckerProduct(A, A) - Matrix::Identity(n * n, n * n));
+  const Vector q = Eigen::Map<const Vector>(Q.data(), n * n);
+  const Vector p = K.fullPivLu().solve(-q);
+  return Eigen::Map<const Matrix>(p.data(), n, n);
+}
+
+// ---- names and options ----------------------------------------------------------------------
+
+TEST(LyapunovNames, RoundTrip) {
+  for (const std::string& name : LyapunovMethodNames()) {
+    LyapunovMethod m;
+    ASSERT_TRUE(FromString(name, &m)) << name;
+    EXPECT_EQ(name, ToString(m));
+  }
+  LyapunovMethod m;
+  EXPECT_FALSE(FromString("Smith", &m));
+  EXPECT_FALSE(FromString("", &m));
+  EquationKind k;
+  EXPECT_TRUE(FromString("discrete", &k));
+  EXPECT_EQ(k, kD);
+  EXPECT_FALSE(FromString("continous", &k));
+  EXPECT_STREQ(ToString(SolveStatus::kNoUniqueSolution), "no-unique-solution");
+}
+
+TEST(LyapunovOptions, Validation) {
+  std::string why;
+  EXPECT_TRUE(LyapunovOptions{}.IsValid(&why));
+  LyapunovOptions o;
+  o.tolerance = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("tolerance"), std::string::npos);
+  o = {};
+  o.max_iterations = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = {};
+  o.cayley_shift = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = {};
+  o.cayley_shift = std::nan("");
+  EXPECT_FALSE(o.IsValid(&why));
+  o = {};
+  o.refinement_steps = -2;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = {};
+  o.estimate_condition = 2;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THROW(LyapunovSolver(kC, o), std::invalid_argument);
+}
+
+// ---- seed examples and closed forms ---------------------------------------------------------
+
+// Example 4.7: dx/dt = -x + w, Q = 1: P(inf) = 1/2.
+TEST(LyapunovSeed, Example4_7ScalarContinuous) {
+  for (LyapunovMethod m : kAllMethods) {
+    Matrix P;
+    const LyapunovSummary s = SolveLyapunov(kC, M1(-1.0), M1(1.0), &P, With(m));
+    ASSERT_EQ(s.status, SolveStatus::kSuccess) << ToString(m) << ": " << s.message;
+    EXPECT_NEAR(P(0, 0), 0.5, 1e-15) << ToString(m);
+    EXPECT_TRUE(s.is_covariance);
+    EXPECT_TRUE(s.warnings.empty());
+  }
+}
+
+// Example 4.9 (ERRATA.md: correct as printed):
+// P = q tau / (4 (w^2 + tau^-2)) diag(1, w^2 + tau^-2).
+TEST(LyapunovSeed, Example4_9HarmonicResonator) {
+  for (double w : {0.5, 2.0, 30.0})
+    for (double tau : {0.3, 5.0}) {
+      const double q = 0.3, k = w * w + 1.0 / (tau * tau);
+      Matrix F(2, 2), Q = Matrix::Zero(2, 2);
+      F << 0, 1, -k, -2.0 / tau;
+      Q(1, 1) = q;
+      Matrix expected = Matrix::Zero(2, 2);
+      expected(0, 0) = q * tau / (4 * k);
+      expected(1, 1) = q * tau / 4;
+      for (LyapunovMethod m : kAllMethods) {
+        Matrix P;
+        const LyapunovSummary s = SolveLyapunov(kC, F, Q, &P, With(m));
+        ASSERT_EQ(s.status, SolveStatus::kSuccess) << ToString(m) << ": " << s.message;
+        EXPECT_LE((P - expected).norm(), 1e-13 * expected.norm()) << ToString(m) << " w=" << w;
+        EXPECT_LE(s.relative_residual, 1e-14);
+      }
+    }
+}
+
+// Problem 4.27: F = Q = G = 1 has the unique solution P = -1/2, which is no covariance.
+TEST(LyapunovSeed, Problem4_27UniqueButNotACovariance) {
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, M1(1.0), M1(1.0), &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+  EXPECT_DOUBLE_EQ(P(0, 0), -0.5);
+  EXPECT_FALSE(s.stable);
+  EXPECT_FALSE(s.is_covariance);
+  ASSERT_FALSE(s.warnings.empty());
+  EXPECT_NE(s.warnings.front().find("not a steady-state covariance"), std::string::npos);
+}
+
+// Problem 4.28: Phi = Q = 1 (discrete) has no solution: l l = 1.
+TEST(LyapunovSeed, Problem4_28NoSolution) {
+  for (LyapunovMethod m : kAllMethods) {
+    Matrix P;
+    const LyapunovSummary s = SolveLyapunov(kD, M1(1.0), M1(1.0), &P, With(m));
+    EXPECT_EQ(s.status, SolveStatus::kNoUniqueSolution) << ToString(m);
+    ASSERT_EQ(s.offending_eigenvalues.size(), 1u);
+    EXPECT_EQ(s.offending_eigenvalues[0].first, std::complex<double>(1.0, 0.0));
+    EXPECT_NE(s.message.find("l_i l_j = 1"), std::string::npos);
+  }
+}
+
+// Table 4.1: exponentially correlated process dx = -a x + s sqrt(2a) w has variance s^2;
+// random walk, random constant and sinusoid have no steady state (no unique solution).
+TEST(LyapunovSeed, Table4_1SteadyVariances) {
+  const double sigma = 0.7;
+  for (double alpha : {1e-3, 0.25, 40.0}) {
+    Matrix P;
+    const LyapunovSummary s =
+        SolveLyapunov(kC, M1(-alpha), M1(2 * alpha * sigma * sigma), &P);
+    ASSERT_EQ(s.status, SolveStatus::kSuccess);
+    EXPECT_NEAR(P(0, 0), sigma * sigma, 1e-15);
+  }
+  Matrix P;
+  EXPECT_EQ(SolveLyapunov(kC, M1(0.0), M1(1.0), &P).status, SolveStatus::kNoUniqueSolution);
+  EXPECT_EQ(SolveLyapunov(kC, M1(0.0), M1(0.0), &P).status, SolveStatus::kNoUniqueSolution);
+  const double w0 = 3.0;
+  Matrix F(2, 2);
+  F << 0, 1, -w0 * w0, 0;
+  const LyapunovSummary s = SolveLyapunov(kC, F, Matrix::Zero(2, 2), &P);
+  EXPECT_EQ(s.status, SolveStatus::kNoUniqueSolution);
+  EXPECT_FALSE(s.offending_eigenvalues.empty());
+}
+
+// Table 4.2 / Example 4.4: x_k = e^-a x_{k-1} + s sqrt(1 - e^-2a) w: variance s^2; the random
+// walk and random constant (Phi = 1) have none.
+TEST(LyapunovSeed, Table4_2DiscreteSteadyVariances) {
+  const double sigma = 2.5;
+  for (double alpha : {0.01, 0.5, 3.0})
+    for (LyapunovMethod m : kAllMethods) {
+      if (!Applies(m, kD)) continue;
+      Matrix P;
+      const double phi = std::exp(-alpha);
+      const LyapunovSummary s = SolveLyapunov(
+          kD, M1(phi), M1(sigma * sigma * (1 - std::exp(-2 * alpha))), &P, With(m));
+      ASSERT_EQ(s.status, SolveStatus::kSuccess) << ToString(m) << ": " << s.message;
+      EXPECT_NEAR(P(0, 0), sigma * sigma, 1e-13 * sigma * sigma) << ToString(m);
+    }
+  Matrix P;
+  EXPECT_EQ(SolveLyapunov(kD, M1(1.0), M1(1.0), &P).status, SolveStatus::kNoUniqueSolution);
+  EXPECT_EQ(SolveLyapunov(kD, M1(1.0), M1(0.0), &P).status, SolveStatus::kNoUniqueSolution);
+}
+
+// Example 4.2: second-order Gauss-Markov, H(s) = (a s + b)/(s^2 + 2 z w s + w^2): the output
+// variance is (a^2 w^2 + b^2) / (4 z w^3) (integral of the PSD of ERRATA.md).
+TEST(LyapunovSeed, Example4_2SecondOrderMarkovVariance) {
+  const double wn = 1.7, zeta = 0.3, a = 0.4, b = 2.0;
+  Matrix F(2, 2);
+  F << 0, 1, -wn * wn, -2 * zeta * wn;
+  Vector g(2);
+  g << a, b - 2 * a * zeta * wn;
+  const Matrix Q = g * g.transpose();
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, F, Q, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  const double expected = (a * a * wn * wn + b * b) / (4 * zeta * wn * wn * wn);
+  EXPECT_NEAR(P(0, 0), expected, 1e-14 * expected);
+}
+
+// Example 4.8 (ERRATA.md): the eigenvalue -1 gives l l = 1, so the augmented 2-state model has
+// no unique steady state; the shaping-filter state alone has P22 = 1.
+TEST(LyapunovSeed, Example4_8AugmentedHasNoSteadyState) {
+  const double e1 = std::exp(-1.0);
+  Matrix Phi(2, 2), Q = Matrix::Zero(2, 2);
+  Phi << -1, 1, 0, e1;
+  Q(1, 1) = 1 - std::exp(-2.0);
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kD, Phi, Q, &P);
+  EXPECT_EQ(s.status, SolveStatus::kNoUniqueSolution);
+  ASSERT_FALSE(s.offending_eigenvalues.empty());
+  EXPECT_EQ(s.offending_eigenvalues[0].first, std::complex<double>(-1.0, 0.0));
+  const LyapunovSummary s2 = SolveLyapunov(kD, M1(e1), M1(1 - std::exp(-2.0)), &P);
+  ASSERT_EQ(s2.status, SolveStatus::kSuccess);
+  EXPECT_NEAR(P(0, 0), 1.0, 1e-15);
+}
+
+// ---- scale awareness -----------------------------------------------------------------------
+
+TEST(LyapunovUniqueness, WidelySpreadEigenvaluesAreSolved) {
+  Matrix F = Matrix::Zero(2, 2);
+  F(0, 0) = -1e-10;
+  F(1, 1) = -1e10;
+  const Matrix Q = Matrix::Identity(2, 2);
+  for (LyapunovMethod m : {LyapunovMethod::kAuto, LyapunovMethod::kBartelsStewart,
+                           LyapunovMethod::kHammarling}) {
+    Matrix P;
+    const LyapunovSummary s = SolveLyapunov(kC, F, Q, &P, With(m));
+    ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+    EXPECT_NEAR(P(0, 0) / 5e9, 1.0, 1e-14);
+    EXPECT_NEAR(P(1, 1) / 5e-11, 1.0, 1e-14);
+    EXPECT_EQ(P(0, 1), 0.0);
+  }
+  // Discrete analogue: |l| tiny and |l| close to (but not) 1.
+  Matrix A = Matrix::Zero(2, 2);
+  A(0, 0) = 1e-12;
+  A(1, 1) = 0.999;
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kD, A, Q, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_NEAR(P(1, 1), 1.0 / (1 - 0.999 * 0.999), 1e-9);
+}
+
+TEST(LyapunovUniqueness, ReportsOffendingPairs) {
+  // Eigenvalues {-1, 1, -2}: the pair (-1, 1) is singular, the others are not.
+  Matrix F = Matrix::Zero(3, 3);
+  F.diagonal() << -1, 1, -2;
+  F(0, 1) = 0.5;
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, F, Matrix::Identity(3, 3), &P);
+  ASSERT_EQ(s.status, SolveStatus::kNoUniqueSolution);
+  ASSERT_EQ(s.offending_eigenvalues.size(), 1u);
+  const auto [a, b] = s.offending_eigenvalues[0];
+  EXPECT_NEAR(std::abs(a + b), 0.0, 1e-15);
+  EXPECT_NE(s.message.find("l_i + l_j = 0"), std::string::npos);
+}
+
+TEST(LyapunovUniqueness, UnstableButUniqueIsSolvedAndFlagged) {
+  Matrix F = test::RandomStableContinuous(6, 5);
+  F(0, 0) += 4.0;  // one unstable eigenvalue, no pair sums to zero
+  const Matrix Q = test::RandomPsd(6, 6, 6);
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, F, Q, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+  EXPECT_FALSE(s.stable);
+  EXPECT_FALSE(s.is_covariance);
+  EXPECT_LE(s.relative_residual, 1e-14);
+  EXPECT_FALSE(s.warnings.empty());
+}
+
+// ---- random problems, every method ---------------------------------------------------------
+
+struct RandomCase {
+  EquationKind kind;
+  LyapunovMethod method;
+  int n;
+};
+
+std::string Name(const ::testing::TestParamInfo<RandomCase>& info) {
+  std::string s = std::string(ToString(info.param.kind)) + "_" + ToString(info.param.method) +
+                  "_" + std::to_string(info.param.n);
+  for (char& c : s)
+    if (c == '-') c = '_';
+  return s;
+}
+
+class LyapunovRandom : public ::testing::TestWithParam<RandomCase> {};
+
+TEST_P(LyapunovRandom, ResidualSymmetryPsdAgreement) {
+  const auto [kind, method, n] = GetParam();
+  const unsigned seed = 1000u + static_cast<unsigned>(n) * 7u;
+  const Matrix A = kind == kC ? test::RandomStableContinuous(n, seed)
+                              : test::RandomStableDiscrete(n, seed, 0.8);
+  const Matrix Q = test::RandomPsd(n, std::max(1, n / 2), seed + 1);
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kind, A, Q, &P, With(method));
+  ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+  EXPECT_LE(s.relative_residual, 1e-13);
+  EXPECT_LE(RelativeResidual(kind, A, Q, P), 1e-13);
+  EXPECT_LE(test::RelativeAsymmetry(P), 1e-15);
+  EXPECT_GE(test::RelativeMinEigenvalue(P), -1e-13);
+  EXPECT_TRUE(s.is_covariance);
+  // Methods agree with Bartels-Stewart (and with the Kronecker reference for small n).
+  LyapunovOptions ref = With(LyapunovMethod::kBartelsStewart);
+  Matrix Pref;
+  ASSERT_EQ(SolveLyapunov(kind, A, Q, &Pref, ref).status, SolveStatus::kSuccess);
+  EXPECT_LE((P - Pref).norm(), 1e-11 * Pref.norm());
+  if (n <= 12) {
+    const Matrix Pk = KroneckerSolve(kind, A, Q);
+    EXPECT_LE((P - Pk).norm(), 1e-12 * Pk.norm());
+  }
+}
+
+std::vector<RandomCase> RandomCases() {
+  std::vector<RandomCase> cases;
+  for (EquationKind kind : {kC, kD})
+    for (LyapunovMethod m : kAllMethods) {
+      if (!Applies(m, kind)) continue;
+      for (int n : {1, 2, 3, 5, 10, 33, 100, 300}) {
+        // The O(n^3)-per-iteration Smith steps are slow at n = 300 in CI; doubling covers it.
+        if (m == LyapunovMethod::kSmith && n > 100) continue;
+        cases.push_back({kind, m, n});
+      }
+    }
+  return cases;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllMethods, LyapunovRandom, ::testing::ValuesIn(RandomCases()), Name);
+
+TEST(LyapunovRandomGeneral, NonSymmetricQIsSolvedAsGiven) {
+  for (EquationKind kind : {kC, kD})
+    for (LyapunovMethod m : {LyapunovMethod::kBartelsStewart, LyapunovMethod::kSmith,
+                             LyapunovMethod::kDoubling, LyapunovMethod::kSign}) {
+      if (!Applies(m, kind)) continue;
+      const int n = 40;
+      const Matrix A = kind == kC ? test::RandomStableContinuous(n, 77)
+                                  : test::RandomStableDiscrete(n, 77, 0.7);
+      const Matrix Q = test::RandomNormal(n, n, 78);
+      Matrix P;
+      const LyapunovSummary s = SolveLyapunov(kind, A, Q, &P, With(m));
+      ASSERT_EQ(s.status, SolveStatus::kSuccess) << ToString(m) << ": " << s.message;
+      EXPECT_FALSE(s.symmetric_q);
+      EXPECT_FALSE(s.is_covariance);
+      EXPECT_LE(s.relative_residual, 1e-13) << ToString(m);
+      EXPECT_GT(test::RelativeAsymmetry(P), 1e-3);
+      ASSERT_FALSE(s.warnings.empty());
+      EXPECT_NE(s.warnings.front().find("not symmetric"), std::string::npos);
+    }
+  // Hammarling needs a PSD Q and says so.
+  Matrix P;
+  const LyapunovSummary s =
+      SolveLyapunov(kC, test::RandomStableContinuous(5, 1), test::RandomNormal(5, 5, 2), &P,
+                    With(LyapunovMethod::kHammarling));
+  EXPECT_EQ(s.status, SolveStatus::kNotApplicable);
+}
+
+TEST(LyapunovRandomGeneral, IndefiniteQGivesWarning) {
+  const int n = 8;
+  Matrix Q = test::RandomPsd(n, n, 3);
+  Q(0, 0) = -50.0;
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, test::RandomStableContinuous(n, 4), Q, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_FALSE(s.is_covariance);
+  EXPECT_LE(s.relative_residual, 1e-14);
+}
+
+// ---- generalized forms ---------------------------------------------------------------------
+
+TEST(LyapunovGeneralized, AllMethodsSolveTheGeneralizedEquation) {
+  for (EquationKind kind : {kC, kD})
+    for (LyapunovMethod m : kAllMethods) {
+      if (!Applies(m, kind)) continue;
+      for (int n : {1, 6, 60}) {
+        Matrix E = Matrix::Identity(n, n) + 0.3 * test::RandomNormal(n, n, 90 + n) / std::sqrt(n);
+        const Matrix Astd = kind == kC ? test::RandomStableContinuous(n, 91 + n)
+                                       : test::RandomStableDiscrete(n, 91 + n, 0.8);
+        const Matrix A = E * Astd;  // pencil (A, E) has the spectrum of Astd
+        const Matrix Q = test::RandomPsd(n, n, 92 + n);
+        Matrix P;
+        const LyapunovSummary s = SolveLyapunov(kind, A, Q, &P, With(m), &E);
+        ASSERT_EQ(s.status, SolveStatus::kSuccess) << ToString(m) << " n=" << n << ": " << s.message;
+        EXPECT_TRUE(s.generalized);
+        EXPECT_LE(s.relative_residual, 1e-13) << ToString(m) << " n=" << n;
+        EXPECT_LE(RelativeResidual(kind, A, Q, P, &E), 1e-13);
+        EXPECT_GE(test::RelativeMinEigenvalue(P), -1e-13);
+        // Check the residual by hand, independent of RelativeResidual.
+        const Matrix R = kind == kC ? Matrix(A * P * E.transpose() + E * P * A.transpose() + Q)
+                                    : Matrix(A * P * A.transpose() - E * P * E.transpose() + Q);
+        EXPECT_LE(R.norm(), 1e-12 * (A.norm() * E.norm() * P.norm() + Q.norm()));
+      }
+    }
+}
+
+TEST(LyapunovGeneralized, SingularEIsAFailureNotACrash) {
+  Matrix E = Matrix::Identity(3, 3);
+  E(2, 2) = 0.0;
+  Matrix P;
+  const LyapunovSummary s =
+      SolveLyapunov(kC, test::RandomStableContinuous(3, 1), Matrix::Identity(3, 3), &P, {}, &E);
+  EXPECT_EQ(s.status, SolveStatus::kNumericalFailure);
+  EXPECT_NE(s.message.find("E is singular"), std::string::npos);
+}
+
+// ---- refinement and condition --------------------------------------------------------------
+
+// A non-normal, ill-conditioned integer problem with an exactly known solution: F is a
+// Jordan-like chain moved out of triangular form by an integer unimodular similarity S, and Q is
+// formed from an integer P_true exactly, so the forward error is measurable.
+TEST(LyapunovRefinement, ForwardErrorNearMachinePrecisionWhenIllConditioned) {
+  struct Case {
+    double chain, max_rcond, max_error;
+  };
+  for (const Case& c : {Case{4.0, 1e-6, 1e-14}, Case{6.0, 1e-8, 1e-12}}) {
+    const int n = 8;
+    Matrix F = Matrix::Zero(n, n);
+    for (int i = 0; i + 1 < n; ++i) F(i, i + 1) = c.chain;
+    for (int i = 0; i < n; ++i) F(i, i) = -1.0 - 0.25 * i;
+    Matrix S = Matrix::Identity(n, n), Sinv = Matrix::Identity(n, n);
+    for (int i = 0; i + 1 < n; ++i) S(i + 1, i) = 1.0;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < i; ++j) Sinv(i, j) = ((i - j) % 2 == 0) ? 1.0 : -1.0;
+    ASSERT_EQ((S * Sinv - Matrix::Identity(n, n)).norm(), 0.0);
+    F = S * F * Sinv;
+    Matrix Ptrue(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) Ptrue(i, j) = (i == j) ? 40.0 + i : ((i + j) % 3) - 1.0;
+    Ptrue = S * Ptrue * S.transpose();
+    const Matrix Q = -(F * Ptrue + Ptrue * F.transpose());  // exact: small integers
+    LyapunovOptions plain = With(LyapunovMethod::kBartelsStewart);
+    plain.refinement_steps = 0;
+    plain.estimate_condition = 1;
+    LyapunovOptions refined = plain;
+    refined.refinement_steps = 3;
+    Matrix P0, P1;
+    const LyapunovSummary s0 = SolveLyapunov(kC, F, Q, &P0, plain);
+    const LyapunovSummary s1 = SolveLyapunov(kC, F, Q, &P1, refined);
+    ASSERT_EQ(s1.status, SolveStatus::kSuccess);
+    EXPECT_LT(s0.rcond_estimate, c.max_rcond);  // genuinely ill-conditioned
+    const double e0 = (P0 - Ptrue).norm() / Ptrue.norm();
+    const double e1 = (P1 - Ptrue).norm() / Ptrue.norm();
+    EXPECT_GE(s1.refinement_steps, 1);
+    EXPECT_LE(e1, c.max_error) << "chain " << c.chain;
+    EXPECT_LE(e1, 1e-2 * e0) << "chain " << c.chain;
+    EXPECT_LE(s1.relative_residual, 1e-16);
+  }
+}
+
+TEST(LyapunovCondition, SepOfDiagonalOperatorIsExact) {
+  // For F = diag(f), L is diagonal with entries f_i + f_j: sep = min |f_i + f_j|.
+  Matrix F = Matrix::Zero(4, 4);
+  F.diagonal() << -0.1, -3.0, -0.7, -20.0;
+  LyapunovOptions o;
+  o.estimate_condition = 1;
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, F, Matrix::Identity(4, 4), &P, o);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_NEAR(s.sep_estimate, 0.2, 1e-14);
+  // Discrete: L = diag(a_i a_j - 1): sep = min |a_i a_j - 1|.
+  Matrix A = Matrix::Zero(3, 3);
+  A.diagonal() << 0.5, -0.9, 0.1;
+  const LyapunovSummary d = SolveLyapunov(kD, A, Matrix::Identity(3, 3), &P, o);
+  EXPECT_NEAR(d.sep_estimate, 1 - 0.81, 1e-14);
+}
+
+TEST(LyapunovCondition, EstimateWithinFactorOfTruth) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const int n = 7;
+    const Matrix F = test::RandomStableContinuous(n, seed);
+    const Matrix I = Matrix::Identity(n, n);
+    const Matrix K = Eigen::kroneckerProduct(I, F) + Eigen::kroneckerProduct(F, I);
+    // Exact ||L^{-1}||_1 in the original basis; the estimate works in the Schur basis, where
+    // the 1-norm differs by at most a factor n (orthogonal change of basis).
+    const Matrix Kinv = K.inverse();
+    const double exact = Kinv.cwiseAbs().colwise().sum().maxCoeff();
+    LyapunovOptions o;
+    o.estimate_condition = 1;
+    Matrix P;
+    const LyapunovSummary s = SolveLyapunov(kC, F, I, &P, o);
+    const double est = 1.0 / s.sep_estimate;
+    EXPECT_GT(est, exact / (3.0 * n));
+    EXPECT_LT(est, exact * n * 1.0001);
+  }
+}
+
+// ---- factor interface ----------------------------------------------------------------------
+
+TEST(LyapunovFactor, SolveFactorGivesPsdFactor) {
+  for (EquationKind kind : {kC, kD})
+    for (LyapunovMethod m : {LyapunovMethod::kAuto, LyapunovMethod::kBartelsStewart,
+                             LyapunovMethod::kHammarling, LyapunovMethod::kDoubling}) {
+      const int n = 30;
+      const Matrix A = kind == kC ? test::RandomStableContinuous(n, 5)
+                                  : test::RandomStableDiscrete(n, 5, 0.8);
+      const Matrix B = test::RandomNormal(n, 3, 6);
+      LyapunovSolver solver(kind, With(m));
+      solver.compute(A);
+      Matrix L;
+      ASSERT_EQ(solver.solveFactor(B, &L), SolveStatus::kSuccess) << solver.summary().message;
+      const Matrix P = L * L.transpose();
+      EXPECT_LE(RelativeResidual(kind, A, B * B.transpose(), P), 1e-13) << ToString(m);
+    }
+}
+
+TEST(LyapunovFactor, UnstableProblemHasNoRealFactor) {
+  LyapunovSolver solver(kC);
+  solver.compute(M1(1.0));
+  Matrix L;
+  EXPECT_EQ(solver.solveFactor(M1(1.0), &L), SolveStatus::kNotApplicable);
+  EXPECT_NE(solver.summary().message.find("positive semidefinite"), std::string::npos);
+}
+
+TEST(LyapunovSolverReuse, OneFactorizationManyRightHandSides) {
+  const int n = 50;
+  const Matrix F = test::RandomStableContinuous(n, 8);
+  LyapunovSolver solver(kC);
+  solver.compute(F);
+  for (unsigned k = 0; k < 3; ++k) {
+    const Matrix Q = test::RandomPsd(n, 4, 100 + k);
+    Matrix P;
+    ASSERT_EQ(solver.solve(Q, &P), SolveStatus::kSuccess);
+    EXPECT_LE(RelativeResidual(kC, F, Q, P), 1e-14);
+    EXPECT_EQ(solver.info(), SolveStatus::kSuccess);
+  }
+}
+
+// ---- iteration caps and applicability ------------------------------------------------------
+
+TEST(LyapunovIterative, CapsAreRespected) {
+  const Matrix A = test::RandomStableDiscrete(20, 3, 0.99);
+  const Matrix Q = test::RandomPsd(20, 20, 4);
+  LyapunovOptions o = With(LyapunovMethod::kSmith);
+  o.max_smith_iterations = 3;
+  Matrix P;
+  LyapunovSummary s = SolveLyapunov(kD, A, Q, &P, o);
+  EXPECT_EQ(s.status, SolveStatus::kNotConverged);
+  EXPECT_LE(s.iterations, 3);
+  EXPECT_FALSE(s.message.empty());
+  o = With(LyapunovMethod::kDoubling);
+  o.max_iterations = 2;
+  s = SolveLyapunov(kD, A, Q, &P, o);
+  EXPECT_EQ(s.status, SolveStatus::kNotConverged);
+}
+
+TEST(LyapunovIterative, SignRefusesDiscreteAndUnstable) {
+  Matrix P;
+  LyapunovSummary s = SolveLyapunov(kD, M1(0.5), M1(1.0), &P, With(LyapunovMethod::kSign));
+  EXPECT_EQ(s.status, SolveStatus::kNotApplicable);
+  s = SolveLyapunov(kC, M1(2.0), M1(1.0), &P, With(LyapunovMethod::kSign));
+  EXPECT_NE(s.status, SolveStatus::kSuccess);
+  EXPECT_FALSE(s.message.empty());
+}
+
+TEST(LyapunovIterative, IterationCountsReported) {
+  const Matrix A = test::RandomStableDiscrete(30, 9, 0.9);
+  const Matrix Q = test::RandomPsd(30, 30, 10);
+  Matrix P;
+  const LyapunovSummary smith = SolveLyapunov(kD, A, Q, &P, With(LyapunovMethod::kSmith));
+  const LyapunovSummary dbl = SolveLyapunov(kD, A, Q, &P, With(LyapunovMethod::kDoubling));
+  ASSERT_EQ(smith.status, SolveStatus::kSuccess);
+  ASSERT_EQ(dbl.status, SolveStatus::kSuccess);
+  EXPECT_GT(smith.iterations, 50);
+  EXPECT_LT(dbl.iterations, 15);
+  EXPECT_EQ(SolveLyapunov(kD, A, Q, &P, With(LyapunovMethod::kBartelsStewart)).iterations, 0);
+}
+
+// ---- programmer errors ---------------------------------------------------------------------
+
+TEST(LyapunovErrors, DimensionsAndNonFiniteThrow) {
+  LyapunovSolver solver(kC);
+  Matrix P;
+  EXPECT_THROW(solver.solve(M1(1.0), &P), std::logic_error);
+  EXPECT_THROW(solver.compute(Matrix::Zero(2, 3)), std::invalid_argument);
+  Matrix bad = Matrix::Identity(2, 2);
+  bad(0, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(solver.compute(bad), std::invalid_argument);
+  bad(0, 1) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(solver.compute(bad), std::invalid_argument);
+  solver.compute(-Matrix::Identity(2, 2));
+  EXPECT_THROW(solver.solve(Matrix::Identity(3, 3), &P), std::invalid_argument);
+  EXPECT_THROW(solver.solve(bad, &P), std::invalid_argument);
+  EXPECT_THROW(solver.compute(-Matrix::Identity(2, 2), Matrix::Identity(3, 3)),
+               std::invalid_argument);
+  EXPECT_THROW(solver.solveFactor(Matrix::Zero(3, 1), &P), std::invalid_argument);
+}
+
+TEST(LyapunovErrors, EmptyProblem) {
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, Matrix(0, 0), Matrix(0, 0), &P);
+  EXPECT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_EQ(P.size(), 0);
+}
+
+TEST(LyapunovReport, ReportsMentionWhatHappened) {
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kC, M1(1.0), M1(1.0), &P);
+  EXPECT_NE(s.BriefReport().find("bartels-stewart"), std::string::npos);
+  const std::string full = s.FullReport();
+  EXPECT_NE(full.find("relative residual"), std::string::npos);
+  EXPECT_NE(full.find("not a steady-state covariance"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace covprop

@@ -1,0 +1,152 @@
+// Quasi-triangular kernels of Bartels-Stewart: residuals on real Schur forms of random matrices,
+// sizes straddling the recursion's base size, symmetric and general right-hand sides.
+#include <gtest/gtest.h>
+
+#include "covprop/solvers/internal/schur.hpp"
+#include "covprop/solvers/internal/triangular.hpp"
+#include "test_support.hpp"
+
+namespace covprop::internal {
+namespace {
+
+Matrix SchurOf(const Matrix& A) {
+  RealSchurForm s;
+  std::string error;
+  EXPECT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+  return s.T;
+}
+
+// Quasi-triangular T with complex pairs (continuous-stable spectrum).
+Matrix RandomQuasiTriangular(Eigen::Index n, unsigned seed) {
+  return SchurOf(test::RandomStableContinuous(n, seed));
+}
+
+class TriangularSizes : public ::testing::TestWithParam<int> {};
+
+TEST_P(TriangularSizes, SylvesterResidual) {
+  const int n = GetParam();
+  const int m = n / 2 + 3;
+  const Matrix T1 = RandomQuasiTriangular(m, 11 + n);
+  const Matrix T2 = RandomQuasiTriangular(n, 12 + n);
+  const Matrix C = test::RandomNormal(m, n, 13 + n);
+  Matrix X = C;
+  SolveSylvesterTriangular(T1, T2, X);
+  const double r = (T1 * X + X * T2.transpose() - C).norm() /
+                   ((T1.norm() + T2.norm()) * X.norm() + C.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+}
+
+TEST_P(TriangularSizes, SteinSylvesterResidual) {
+  const int n = GetParam();
+  const int m = n + 5;
+  const Matrix T1 = SchurOf(test::RandomStableDiscrete(m, 21 + n, 0.9));
+  const Matrix T2 = SchurOf(test::RandomStableDiscrete(n, 22 + n, 0.9));
+  const Matrix C = test::RandomNormal(m, n, 23 + n);
+  Matrix X = C;
+  SolveSteinSylvesterTriangular(T1, T2, X);
+  const double r = (T1 * X * T2.transpose() - X - C).norm() /
+                   (T1.norm() * T2.norm() * X.norm() + X.norm() + C.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+}
+
+TEST_P(TriangularSizes, LyapunovSymmetricAndGeneral) {
+  const int n = GetParam();
+  const Matrix T = RandomQuasiTriangular(n, 31 + n);
+  const Matrix Csym = test::RandomPsd(n, n, 32 + n);
+  Matrix X = Csym;
+  SolveLyapunovTriangular(T, X, true);
+  EXPECT_EQ((X - X.transpose()).norm(), 0.0);
+  double r = (T * X + X * T.transpose() - Csym).norm() / (2 * T.norm() * X.norm() + Csym.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+  // The symmetric path must agree with the general one.
+  Matrix Xg = Csym;
+  SolveLyapunovTriangular(T, Xg, false);
+  EXPECT_LE((X - Xg).norm(), 1e-12 * X.norm());
+
+  const Matrix C = test::RandomNormal(n, n, 33 + n);
+  Matrix Y = C;
+  SolveLyapunovTriangular(T, Y, false);
+  r = (T * Y + Y * T.transpose() - C).norm() / (2 * T.norm() * Y.norm() + C.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+}
+
+TEST_P(TriangularSizes, SteinSymmetricAndGeneral) {
+  const int n = GetParam();
+  const Matrix T = SchurOf(test::RandomStableDiscrete(n, 41 + n, 0.95));
+  const Matrix Csym = test::RandomPsd(n, n, 42 + n);
+  Matrix X = Csym;
+  SolveSteinTriangular(T, X, true);
+  EXPECT_EQ((X - X.transpose()).norm(), 0.0);
+  double r = (T * X * T.transpose() - X - Csym).norm() /
+             (T.norm() * T.norm() * X.norm() + X.norm() + Csym.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+  Matrix Xg = Csym;
+  SolveSteinTriangular(T, Xg, false);
+  EXPECT_LE((X - Xg).norm(), 1e-12 * X.norm());
+
+  const Matrix C = test::RandomNormal(n, n, 43 + n);
+  Matrix Y = C;
+  SolveSteinTriangular(T, Y, false);
+  r = (T * Y * T.transpose() - Y - C).norm() /
+      (T.norm() * T.norm() * Y.norm() + Y.norm() + C.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+}
+
+TEST_P(TriangularSizes, TransposedOperators) {
+  const int n = GetParam();
+  const Matrix T = RandomQuasiTriangular(n, 51 + n);
+  const Matrix C = test::RandomNormal(n, n, 52 + n);
+  Matrix X = C;
+  SolveLyapunovTriangularTransposed(T, X, false);
+  double r = (T.transpose() * X + X * T - C).norm() / (2 * T.norm() * X.norm() + C.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+  const Matrix S = SchurOf(test::RandomStableDiscrete(n, 53 + n, 0.9));
+  Matrix Y = C;
+  SolveSteinTriangularTransposed(S, Y, false);
+  r = (S.transpose() * Y * S - Y - C).norm() /
+      (S.norm() * S.norm() * Y.norm() + Y.norm() + C.norm());
+  EXPECT_LE(r, 1e-15 * 20);
+}
+
+// 31..33 and 63..66 straddle the base size and its first split; 2x2 blocks land on splits
+// for some seeds.
+INSTANTIATE_TEST_SUITE_P(Sizes, TriangularSizes,
+                         ::testing::Values(1, 2, 3, 7, 31, 32, 33, 63, 64, 65, 66, 100, 151));
+
+TEST(Triangular, KnownDiagonalSolution) {
+  // T = diag(t): X_ij = C_ij / (t_i + t_j) exactly.
+  const Vector t = (Vector(4) << -1.0, -2.0, -0.5, -4.0).finished();
+  const Matrix T = t.asDiagonal();
+  const Matrix C = test::RandomNormal(4, 4, 7);
+  Matrix X = C;
+  SolveLyapunovTriangular(T, X, false);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) EXPECT_NEAR(X(i, j), C(i, j) / (t(i) + t(j)), 1e-15);
+}
+
+TEST(Triangular, TwoByTwoBlockAgainstKronecker) {
+  // One complex pair: compare with the Kronecker solve.
+  Matrix T(2, 2);
+  T << -0.3, 2.0, -1.5, -0.3;
+  const Matrix C = test::RandomNormal(2, 2, 3);
+  Matrix X = C;
+  SolveLyapunovTriangular(T, X, false);
+  const Matrix I = Matrix::Identity(2, 2);
+  Matrix K(4, 4);
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j)
+      K.block(2 * j, 2 * i, 2, 2) = (i == j ? T : Matrix::Zero(2, 2)) + T(j, i) * I;
+  const Eigen::Map<const Vector> c(C.data(), 4);
+  const Vector x = K.fullPivLu().solve(c);
+  EXPECT_LE((Eigen::Map<const Vector>(X.data(), 4) - x).norm(), 1e-14 * x.norm());
+}
+
+TEST(Triangular, EmptyIsFine) {
+  Matrix T(0, 0), C(0, 0);
+  SolveLyapunovTriangular(T, C, true);
+  SolveSteinTriangular(T, C, false);
+  EXPECT_EQ(C.size(), 0);
+}
+
+}  // namespace
+}  // namespace covprop::internal
