@@ -2,7 +2,8 @@
 /// covprop-bench: covprop's dense Lyapunov/Stein methods against SLICOT SB03MD, with LAPACK
 /// dgees and BLAS dgemm as context, on identical deterministic problems (bench_support.hpp).
 ///
-/// Cases (all wall-clock, milliseconds, n = 50 ... 1000 capped by --max-n / COVPROP_BENCH_MAX_N):
+/// Cases (milliseconds; real_time is wall clock, cpu_time the whole process's CPU time; n = 50
+/// ... 1000, capped by --max-n=N or COVPROP_BENCH_MAX_N):
 ///   covprop/<kind>/<method>/equal/n:N     refinement_steps = 0, estimate_condition = 0: the same
 ///                                         work as SB03MD with JOB='X' (solution only)
 ///   covprop/<kind>/<method>/defaults/n:N  the library's default options (what `covprop lyap` does)

@@ -67,9 +67,8 @@ Matrix KroneckerReference(Kind kind, const Matrix& A, const Matrix& Q) {
       for (Index l = 0; l < n; ++l)
         for (Index k = 0; k < n; ++k) {
           // Row of P(i, j) (index i + n j), column of P(k, l) (index k + n l).
-          const double entry = kind == Kind::kContinuous
-                                   ? I(j, l) * A(i, k) + A(j, l) * I(i, k)
-                                   : A(j, l) * A(i, k) - I(j, l) * I(i, k);
+          const double entry = kind == Kind::kContinuous ? I(j, l) * A(i, k) + A(j, l) * I(i, k)
+                                                         : A(j, l) * A(i, k) - I(j, l) * I(i, k);
           K(i + n * j, k + n * l) = entry;
         }
   const Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(Q.data(), N);
@@ -459,8 +458,8 @@ TEST(Hammarling, BadInputRejected) {
   const Matrix Ad = test::RandomStableDiscrete(4, 121);
   Matrix L;
   std::string error;
-  for (double bad : {std::numeric_limits<double>::quiet_NaN(),
-                     std::numeric_limits<double>::infinity()}) {
+  for (double bad :
+       {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
     Matrix B = Matrix::Ones(4, 2);
     B(2, 1) = bad;
     error.clear();

@@ -124,15 +124,10 @@ Matrix RandomStable(Method m, Eigen::Index n, unsigned seed) {
 // ---------------------------------------------------------------------------------------------
 // Random problems of every size, every method.
 
-struct Case {
-  Method method;
-  int n;
-};
-
-class RandomProblem : public ::testing::TestWithParam<Case> {};
-
-TEST_P(RandomProblem, PsdRightHandSide) {
-  const auto [m, n] = GetParam();
+/// One problem of size n: symmetric PSD Q (exactly symmetric) and, for n >= 30, the same B B^T
+/// unsymmetrized; the Kronecker reference for n <= 12.
+void CheckPsdProblem(Method m, int n) {
+  SCOPED_TRACE(std::string(Name(m)) + " n = " + std::to_string(n));
   const unsigned seed = 1000u + static_cast<unsigned>(n);
   const Matrix A = RandomStable(m, n, seed);
   // Rank-deficient for n > 1. B B^T from a blocked product is symmetric only to rounding;
@@ -148,9 +143,11 @@ TEST_P(RandomProblem, PsdRightHandSide) {
   ASSERT_EQ(P.rows(), n);
   ASSERT_EQ(P.cols(), n);
   EXPECT_LE(Residual(m, A, P, Q), kResidualBound);
-  EXPECT_EQ(RelativeAsymmetry(P), 0.0);  // symmetric Q: only one triangle is ever formed
+  EXPECT_EQ(RelativeAsymmetry(P), 0.0);  // symmetric Q: products mirrored from one triangle
   EXPECT_GE(RelativeMinEigenvalue(P), -1e-12);
-  if (n <= 12) EXPECT_LE(RelativeDifference(P, Reference(m, A, Q)), 1e-12);
+  if (n <= 12) {
+    EXPECT_LE(RelativeDifference(P, Reference(m, A, Q)), 1e-12);
+  }
   if (n >= 30) {  // B B^T as computed (symmetric to rounding only): P symmetric to rounding
     Matrix P_raw;
     const IterationResult raw = SolveWith(m, A, B, &P_raw);
@@ -161,10 +158,9 @@ TEST_P(RandomProblem, PsdRightHandSide) {
   }
 }
 
-class RandomNonSymmetricProblem : public ::testing::TestWithParam<Case> {};
-
-TEST_P(RandomNonSymmetricProblem, SolvedAsGiven) {
-  const auto [m, n] = GetParam();
+/// A general (non-symmetric) Q is solved as given.
+void CheckNonSymmetricProblem(Method m, int n) {
+  SCOPED_TRACE(std::string(Name(m)) + " n = " + std::to_string(n));
   const unsigned seed = 2000u + static_cast<unsigned>(n);
   const Matrix A = RandomStable(m, n, seed);
   const Matrix Q = RandomNormal(n, n, seed + 3);
@@ -172,26 +168,31 @@ TEST_P(RandomNonSymmetricProblem, SolvedAsGiven) {
   const IterationResult r = SolveWith(m, A, Q, &P);
   ASSERT_TRUE(r.converged) << r.message;
   EXPECT_LE(Residual(m, A, P, Q), kResidualBound);
-  if (n > 1) EXPECT_GT(RelativeAsymmetry(P), 1e-3);  // solved as given, not symmetrized
-  if (n <= 12) EXPECT_LE(RelativeDifference(P, Reference(m, A, Q)), 1e-12);
+  if (n > 1) {
+    EXPECT_GT(RelativeAsymmetry(P), 1e-3);  // not symmetrized
+  }
+  if (n <= 12) {
+    EXPECT_LE(RelativeDifference(P, Reference(m, A, Q)), 1e-12);
+  }
 }
 
-std::vector<Case> Cases(int max_n) {
-  std::vector<Case> cases;
-  for (Method m : {Method::kSmith, Method::kDoubling, Method::kCayleySmith,
-                   Method::kCayleyDoubling, Method::kCayleyEigen, Method::kSign})
-    for (int n : {1, 2, 5, 30, 100})
-      if (n <= max_n) cases.push_back({m, n});
-  return cases;
+class RandomProblem : public ::testing::TestWithParam<Method> {};
+
+TEST_P(RandomProblem, PsdRightHandSide) {
+  for (int n : {1, 2, 5, 30, 100}) CheckPsdProblem(GetParam(), n);
 }
 
-std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
-  return std::string(Name(info.param.method)) + "_n" + std::to_string(info.param.n);
+TEST_P(RandomProblem, NonSymmetricRightHandSide) {
+  for (int n : {1, 2, 5, 30}) CheckNonSymmetricProblem(GetParam(), n);
 }
 
-INSTANTIATE_TEST_SUITE_P(AllMethods, RandomProblem, ::testing::ValuesIn(Cases(100)), CaseName);
-INSTANTIATE_TEST_SUITE_P(AllMethods, RandomNonSymmetricProblem, ::testing::ValuesIn(Cases(30)),
-                         CaseName);
+INSTANTIATE_TEST_SUITE_P(AllMethods, RandomProblem,
+                         ::testing::Values(Method::kSmith, Method::kDoubling,
+                                           Method::kCayleySmith, Method::kCayleyDoubling,
+                                           Method::kCayleyEigen, Method::kSign),
+                         [](const ::testing::TestParamInfo<Method>& info) {
+                           return std::string(Name(info.param));
+                         });
 
 // ---------------------------------------------------------------------------------------------
 // Closed forms.

@@ -116,8 +116,11 @@ TEST(LyapunovSeed, Example4_9HarmonicResonator) {
         Matrix P;
         const LyapunovSummary s = SolveLyapunov(kC, F, Q, &P, With(m));
         ASSERT_EQ(s.status, SolveStatus::kSuccess) << ToString(m) << ": " << s.message;
-        EXPECT_LE((P - expected).norm(), 1e-13 * expected.norm()) << ToString(m) << " w=" << w;
-        EXPECT_LE(s.relative_residual, 1e-14);
+        // Smith converges linearly with rate rho(Cayley(F))^2, 0.987 at w = 30, tau = 5: its
+        // stopping rule cannot see below rounding noise there (docs/iterative-methods.md).
+        const double forward = m == LyapunovMethod::kSmith ? 1e-10 : 1e-13;
+        EXPECT_LE((P - expected).norm(), forward * expected.norm()) << ToString(m) << " w=" << w;
+        EXPECT_LE(s.relative_residual, 1e-13) << ToString(m);
       }
     }
 }

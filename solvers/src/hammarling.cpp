@@ -294,14 +294,17 @@ bool HammarlingImpl(EquationKind kind, const RealSchurForm& schur, const Matrix&
   for (Index i = 0; i < n; ++i) {
     const Complex lambda = S(i, i);
     if (kind == EquationKind::kContinuous && !(lambda.real() < 0.0)) {
-      SetError(error, "Hammarling (continuous) needs a stable A (Re(lambda) < 0 for all "
-                      "eigenvalues); eigenvalue " + FormatComplex(lambda) + " is not");
+      SetError(error,
+               "Hammarling (continuous) needs a stable A (Re(lambda) < 0 for all "
+               "eigenvalues); eigenvalue " +
+                   FormatComplex(lambda) + " is not");
       return false;
     }
     if (kind == EquationKind::kDiscrete && !(std::abs(lambda) < 1.0)) {
-      SetError(error, "Hammarling (discrete) needs a stable A (|lambda| < 1 for all "
-                      "eigenvalues); eigenvalue " + FormatComplex(lambda) + " has |lambda| = " +
-                      FormatReal(std::abs(lambda)));
+      SetError(error,
+               "Hammarling (discrete) needs a stable A (|lambda| < 1 for all "
+               "eigenvalues); eigenvalue " +
+                   FormatComplex(lambda) + " has |lambda| = " + FormatReal(std::abs(lambda)));
       return false;
     }
   }
@@ -341,8 +344,9 @@ bool HammarlingImpl(EquationKind kind, const RealSchurForm& schur, const Matrix&
   }
   out = out.unaryExpr(scale_by_exponent(b_exponent)).eval();
   if (!out.allFinite()) {
-    SetError(error, "Hammarling: the factor overflowed (A is too close to the stability "
-                    "boundary for the size of B)");
+    SetError(error,
+             "Hammarling: the factor overflowed (A is too close to the stability "
+             "boundary for the size of B)");
     return false;
   }
   return true;

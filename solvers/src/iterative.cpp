@@ -26,7 +26,7 @@ constexpr double kGrowthLimit = 1e30;
 /// is never anywhere near this).
 constexpr double kDoublingNormLimit = 1e150;
 /// Smith's rounding floor factor: the change is noise once below 16 eps (1 + ||A||_F^2).
-constexpr double kSmithFloorFactor = 16.0;
+constexpr double kSmithFloorFactor = 4.0;
 /// Spectral radius of the Cayley transform from which a slow-convergence warning is given.
 constexpr double kSlowRadius = 0.99;
 /// Sign function: determinant scaling is switched off once the relative change is below this.
@@ -256,7 +256,12 @@ CoreRun RunSmith(const Matrix& A, const Matrix& Q, bool sym, double tol, int max
       return run;
     }
     run.change = p_norm > 0 ? change / p_norm : (change == 0 ? 0.0 : 1.0);
-    if (change <= tol * p_norm) {
+    // Linear convergence: the changes shrink by r ~ rho(A)^2 a step, so the part of the series
+    // not yet summed is about change r / (1 - r), which can exceed the last change by orders
+    // of magnitude when rho is close to 1. Stop on that estimate, not on the change alone.
+    const double r = std::isfinite(previous) && previous > 0 ? change / previous : 1.0;
+    const double tail = r < 1.0 ? change * r / (1.0 - r) : std::numeric_limits<double>::infinity();
+    if (change == 0.0 || (k > 1 && tail <= tol * p_norm)) {
       run.outcome = Outcome::kConverged;
       return run;
     }
@@ -458,7 +463,9 @@ IterationResult CayleyContinuous(const Matrix& F, const Matrix& Q, double shift,
   // Eigen's rcond() estimate can miss an exactly zero pivot (it then reports 1), so the pivot
   // ratio min|u_ii| / max|u_ii| (>= 1/kappa(U)) is checked as well.
   const Vector pivots = lu.matrixLU().diagonal().cwiseAbs();
-  const double rcond = std::min(lu.rcond(), pivots.minCoeff() / pivots.maxCoeff());
+  const double pivot_ratio =
+      pivots.maxCoeff() > 0.0 ? pivots.minCoeff() / pivots.maxCoeff() : 0.0;  // NaN-safe
+  const double rcond = std::min(lu.rcond(), pivot_ratio);
   if (!(rcond > static_cast<double>(n) * kEps)) {
     result.message = who + ": F - pI is (near) singular (rcond " + Num(rcond) + ") for p = " +
                      Num(p) + ": F has an eigenvalue near p (F not stable?)";

@@ -440,7 +440,8 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
       const int cap = doubling ? options.max_iterations : options.max_smith_iterations;
       internal::IterationResult r;
       if (IsContinuous()) {
-        r = internal::CayleyContinuous(Ahat, Qhat, options.cayley_shift, doubling, tol, cap, P);
+        r = internal::CayleyContinuous(Ahat, Qhat, options.cayley_shift, doubling, tol, cap, P,
+                                       &schur.eigenvalues);
       } else {
         r = doubling ? internal::DoublingStein(Ahat, Qhat, tol, cap, P)
                      : internal::SmithStein(Ahat, Qhat, tol, cap, P);
