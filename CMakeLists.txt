@@ -37,11 +37,13 @@ add_library(covprop::covprop ALIAS covprop)
 set_target_properties(covprop PROPERTIES EXPORT_NAME covprop)
 target_compile_features(covprop PUBLIC cxx_std_20)
 target_link_libraries(covprop
-  PUBLIC Eigen3::Eigen
-  PRIVATE LAPACK::LAPACK BLAS::BLAS TBB::tbb SuiteSparse::CHOLMOD SuiteSparse::UMFPACK
+  PUBLIC Eigen3::Eigen BLAS::BLAS  # BLAS public: see EIGEN_USE_BLAS below
+  PRIVATE LAPACK::LAPACK TBB::tbb SuiteSparse::CHOLMOD SuiteSparse::UMFPACK
           SuiteSparse::BTF SuiteSparse::AMD)
-# Eigen forwards large products to OpenBLAS dgemm inside the library.
-target_compile_definitions(covprop PRIVATE EIGEN_USE_BLAS)
+# Eigen forwards large products to OpenBLAS dgemm. PUBLIC on purpose: Eigen's product kernels
+# are inline templates, and a consumer compiled without the macro would otherwise have its
+# (slower, non-BLAS) instantiations picked by the linker for the library's code too (ODR).
+target_compile_definitions(covprop PUBLIC EIGEN_USE_BLAS)
 target_compile_options(covprop PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 add_subdirectory(core)
 add_subdirectory(solvers)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "covprop/solvers/internal/symmetric_products.hpp"
 #include "covprop/solvers/internal/triangular.hpp"
 
 namespace covprop::internal {
@@ -12,6 +13,8 @@ void MirrorUpperToLower(Matrix* C) {
   for (Eigen::Index j = 0; j < n; ++j)
     for (Eigen::Index i = j + 1; i < n; ++i) (*C)(i, j) = (*C)(j, i);
 }
+
+}  // namespace
 
 // C = X Y^T for a product known to be symmetric: only the block upper triangle is computed
 // (by column panels, each one dgemm through EIGEN_USE_BLAS), then mirrored. About 60% of the
@@ -41,8 +44,6 @@ void SymmetricProductAtB(const Matrix& A, const Matrix& B, Matrix* C) {
   }
   MirrorUpperToLower(C);
 }
-
-}  // namespace
 
 void BartelsStewartSolve(bool continuous, const Matrix& T, const Matrix* U, const Matrix& Q,
                          bool symmetric, Matrix* P) {

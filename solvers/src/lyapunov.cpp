@@ -18,6 +18,7 @@
 #include "covprop/solvers/internal/hammarling.hpp"
 #include "covprop/solvers/internal/iterative.hpp"
 #include "covprop/solvers/internal/schur.hpp"
+#include "covprop/solvers/internal/symmetric_products.hpp"
 
 namespace covprop {
 
@@ -157,34 +158,47 @@ std::string LyapunovSummary::FullReport() const {
 double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
                         const Matrix* E) {
   const double na = A.norm(), np = P.norm(), nq = Q.norm();
+  // For a symmetric P the two halves of the continuous operator are transposes of each other,
+  // and the discrete A P A^T is symmetric: half of the products suffice.
+  const bool symmetric = P == P.transpose();
+  Matrix R = Q;
+  double denom;
   if (kind == EquationKind::kContinuous) {
-    Matrix R = Q;
-    double denom;
-    if (E) {
+    if (symmetric) {
+      Matrix W = A * P;
+      if (E) W = W * E->transpose();
+      R += W;
+      R += W.transpose();
+    } else if (E) {
       const Matrix AP = A * P;
       const Matrix EP = *E * P;
       R.noalias() += AP * E->transpose();
       R.noalias() += EP * A.transpose();
-      denom = 2.0 * na * E->norm() * np + nq;
     } else {
       R.noalias() += A * P;
       R.noalias() += P * A.transpose();
-      denom = 2.0 * na * np + nq;
     }
-    return denom > 0 ? R.norm() / denom : R.norm();
-  }
-  Matrix R = Q;
-  const Matrix AP = A * P;
-  R.noalias() += AP * A.transpose();
-  double denom;
-  if (E) {
-    const Matrix EP = *E * P;
-    R.noalias() -= EP * E->transpose();
-    const double ne = E->norm();
-    denom = na * na * np + ne * ne * np + nq;
+    denom = 2.0 * na * (E ? E->norm() : 1.0) * np + nq;
   } else {
-    R -= P;
-    denom = na * na * np + np + nq;
+    auto add_sandwich = [&](const Matrix& M, double sign) {  // R += sign M P M^T
+      const Matrix W = M * P;
+      if (symmetric) {
+        Matrix S;
+        internal::SymmetricProductXYt(W, M, &S);
+        R += sign * S;
+      } else {
+        R.noalias() += sign * (W * M.transpose());
+      }
+    };
+    add_sandwich(A, 1.0);
+    if (E) {
+      add_sandwich(*E, -1.0);
+      const double ne = E->norm();
+      denom = na * na * np + ne * ne * np + nq;
+    } else {
+      R -= P;
+      denom = na * na * np + np + nq;
+    }
   }
   return denom > 0 ? R.norm() / denom : R.norm();
 }
@@ -546,15 +560,19 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
                                Num((Q - Q.transpose()).norm() / Q.norm()) +
                                "): solved as given, P is not symmetric");
   }
+  // PSD test: a Cholesky factorization (blocked, level 3) of Q + delta I with a rounding-level
+  // shift succeeds iff Q has no eigenvalue below about -delta. Exactly singular PSD matrices
+  // (G Q G^T of low rank, the common case) pass; an unpivoted LDL^T would be slower and its
+  // info() flags zero pivots.
   bool q_psd = false;
   if (symmetric) {
-    Eigen::LDLT<Matrix> ldlt(Q);
-    const double dmax = n ? ldlt.vectorD().cwiseAbs().maxCoeff() : 0.0;
-    // info() reports NumericalIssue for exactly singular PSD matrices (zero pivots), which
-    // are the common case (G Q G^T of low rank): judge by the pivots alone.
-    q_psd = ldlt.vectorD().allFinite() &&
-            (n == 0 ||
-             ldlt.vectorD().minCoeff() >= -64.0 * n * std::numeric_limits<double>::epsilon() * dmax);
+    const double delta =
+        64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() *
+        Q.cwiseAbs().colwise().sum().maxCoeff();
+    Matrix shifted = Q;
+    shifted.diagonal().array() += delta;
+    Eigen::LLT<Eigen::Ref<Matrix>> llt(shifted);
+    q_psd = n == 0 || llt.info() == Eigen::Success;
   }
   summary.is_covariance = summary.stable && symmetric && q_psd;
   if (symmetric && !q_psd)
