@@ -46,10 +46,13 @@ void dgeev_(const char* jobvl, const char* jobvr, const int* n, double* a, const
             double* work, const int* lwork, int* info, std::size_t jobvl_len,
             std::size_t jobvr_len);
 
-void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
-            const double* alpha, const double* a, const int* lda, const double* b,
-            const int* ldb, const double* beta, double* c, const int* ldc,
-            std::size_t transa_len, std::size_t transb_len);
+#ifndef EIGEN_USE_BLAS
+// covprop::covprop makes EIGEN_USE_BLAS public, and then Eigen/src/misc/blas.h declares dgemm_
+// (without the hidden lengths, which a one-character argument does not need).
+int dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
+           const double* alpha, const double* a, const int* lda, const double* b,
+           const int* ldb, const double* beta, double* c, const int* ldc);
+#endif
 
 // OpenBLAS only; weak so that another BLAS still links (then the thread count reads 0).
 int openblas_get_num_threads(void) __attribute__((weak));
@@ -72,8 +75,7 @@ Matrix Gemm(char trans_x, char trans_y, const Matrix& X, const Matrix& Y) {
   Matrix C(n, n);
   const double one = 1.0;
   const double zero = 0.0;
-  dgemm_(&trans_x, &trans_y, &n, &n, &n, &one, X.data(), &n, Y.data(), &n, &zero, C.data(), &n,
-         1, 1);
+  dgemm_(&trans_x, &trans_y, &n, &n, &n, &one, X.data(), &n, Y.data(), &n, &zero, C.data(), &n);
   return C;
 }
 
@@ -331,7 +333,7 @@ void RunDgemm(benchmark::State& state) {
   const double zero = 0.0;
   for (auto _ : state) {
     dgemm_("N", "N", &n, &n, &n, &one, problem.A.data(), &n, problem.B.data(), &n, &zero,
-           c.data(), &n, 1, 1);
+           c.data(), &n);
     benchmark::DoNotOptimize(c.data());
     benchmark::ClobberMemory();
   }

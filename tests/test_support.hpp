@@ -38,10 +38,12 @@ inline Matrix RandomStableDiscrete(Eigen::Index n, unsigned seed, double radius 
   return A * (radius / std::max(rho, 1e-300));
 }
 
-/// Symmetric positive semidefinite Q = B B^T with B n x m.
+/// Symmetric positive semidefinite Q = B B^T with B n x m, exactly symmetric (a blocked BLAS
+/// product B B^T need not be bitwise symmetric, and covprop treats such a Q as non-symmetric).
 inline Matrix RandomPsd(Eigen::Index n, Eigen::Index m, unsigned seed) {
   const Matrix B = RandomNormal(n, m, seed);
-  return B * B.transpose();
+  const Matrix Q = B * B.transpose();
+  return 0.5 * (Q + Q.transpose());
 }
 
 /// Smallest eigenvalue of the symmetric part, relative to the largest magnitude.

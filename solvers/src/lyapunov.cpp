@@ -345,8 +345,18 @@ void LyapunovSolver::Impl::Analyze() {
                                                        : 64.0 * std::max<Index>(n, 1) * eps;
   constexpr std::size_t kMaxReported = 8;
   std::size_t found = 0;
+  // Cheap pre-test per pair (no complex arithmetic): |l_i + l_j| >= |Re l_i + Re l_j| and
+  // |1 - l_i l_j| >= 1 - |l_i| |l_j| prove most pairs regular at once.
+  Vector abs_l(n), re_l(n);
+  for (Index i = 0; i < n; ++i) abs_l(i) = std::abs(lambda(i)), re_l(i) = lambda(i).real();
   for (Index i = 0; i < n; ++i) {
     for (Index j = i; j < n; ++j) {
+      if (IsContinuous()) {
+        if (std::abs(re_l(i) + re_l(j)) > tau * std::max(abs_l(i), abs_l(j))) continue;
+      } else {
+        const double prod = abs_l(i) * abs_l(j);
+        if (std::abs(1.0 - prod) > tau * std::max(1.0, prod)) continue;
+      }
       const std::complex<double> a = lambda(i), b = lambda(j);
       bool singular;
       if (IsContinuous()) {
@@ -578,7 +588,8 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   if (symmetric && !q_psd)
     summary.warnings.push_back("Q is not positive semidefinite: P is not a covariance");
 
-  const Matrix Qhat = TransformQ(Q);
+  Matrix qhat_storage;
+  const Matrix& Qhat = generalized ? (qhat_storage = TransformQ(Q)) : Q;
   std::string message;
   int iterations = 0;
   const SolveStatus st = SolveCore(summary.method, Qhat, symmetric, P, &iterations,

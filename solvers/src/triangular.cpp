@@ -32,6 +32,25 @@ void Syr2kUpper(double alpha, const Matrix& A, const Matrix& B, MatrixRef C) {
   dsyr2k_("U", "N", &n, &k, &alpha, A.data(), &lda, B.data(), &ldb, &beta, C.data(), &ldc);
 }
 
+// Y = T X with T quasi-upper-triangular: a triangular product (dtrmm, half the flops of a
+// general one) plus the O(n^2) contribution of the 2x2 blocks' subdiagonal entries.
+Matrix QuasiTriangularTimes(const ConstMatrixRef& T, const ConstMatrixRef& X) {
+  Matrix Y(T.rows(), X.cols());
+  Y.noalias() = T.triangularView<Eigen::Upper>() * X;
+  for (Index i = 0; i + 1 < T.rows(); ++i)
+    if (T(i + 1, i) != 0.0) Y.row(i + 1) += T(i + 1, i) * X.row(i);
+  return Y;
+}
+
+// Y = X T^T with T quasi-upper-triangular, as above.
+Matrix TimesQuasiTriangularTransposed(const ConstMatrixRef& X, const ConstMatrixRef& T) {
+  Matrix Y(X.rows(), T.rows());
+  Y.noalias() = X * T.transpose().triangularView<Eigen::Lower>();
+  for (Index i = 0; i + 1 < T.rows(); ++i)
+    if (T(i + 1, i) != 0.0) Y.col(i + 1) += T(i + 1, i) * X.col(i);
+  return Y;
+}
+
 // Copies the strict upper triangle onto the strict lower one (explicit loop: no aliasing doubt).
 void MirrorUpper(MatrixRef C) {
   const Index n = C.rows();
@@ -130,6 +149,8 @@ void SolveTinyBlock(const BlockA& a, const BlockB& b, BlockR&& R, bool stein) {
 }
 
 // ---- Base cases: column-block substitution -------------------------------------------------
+// Products here are tiny (at most 32 x 32 by 2): lazyProduct keeps them inline instead of
+// paying a BLAS call each (thousands of calls per solve at n = 1000).
 
 // T1 X + X T2^T = C.
 void SylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
@@ -141,14 +162,14 @@ void SylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef
     // Columns right of this block are solved: C_J -= X_{:, jend:} * T2(J, jend:)^T.
     if (jend < n)
       C.middleCols(j, q).noalias() -=
-          C.rightCols(n - jend) * T2.block(j, jend, q, n - jend).transpose();
+          C.rightCols(n - jend).lazyProduct(T2.block(j, jend, q, n - jend).transpose());
     Index iend = m;
     while (iend > 0) {
       const Index i = BlockStartEndingAt(T1, iend);
       const Index p = iend - i;
       if (iend < m)
         C.block(i, j, p, q).noalias() -=
-            T1.block(i, iend, p, m - iend) * C.block(iend, j, m - iend, q);
+            T1.block(i, iend, p, m - iend).lazyProduct(C.block(iend, j, m - iend, q));
       SolveTinyBlock(T1.block(i, i, p, p), T2.block(j, j, q, q), C.block(i, j, p, q), false);
       iend = i;
     }
@@ -167,8 +188,9 @@ void SteinSylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, Matr
     auto b = T2.block(j, j, q, q);
     if (jend < n) {
       // C_J -= T1 * (X_{:, jend:} T2(J, jend:)^T)
-      W.leftCols(q).noalias() = C.rightCols(n - jend) * T2.block(j, jend, q, n - jend).transpose();
-      C.middleCols(j, q).noalias() -= T1 * W.leftCols(q);
+      W.leftCols(q).noalias() =
+          C.rightCols(n - jend).lazyProduct(T2.block(j, jend, q, n - jend).transpose());
+      C.middleCols(j, q).noalias() -= T1.lazyProduct(W.leftCols(q));
     }
     Index iend = m;
     while (iend > 0) {
@@ -177,8 +199,8 @@ void SteinSylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, Matr
       if (iend < m) {
         // R_I -= (T1(I, iend:) X(iend:, J)) b^T
         V.topLeftCorner(p, q).noalias() =
-            T1.block(i, iend, p, m - iend) * C.block(iend, j, m - iend, q);
-        C.block(i, j, p, q).noalias() -= V.topLeftCorner(p, q) * b.transpose();
+            T1.block(i, iend, p, m - iend).lazyProduct(C.block(iend, j, m - iend, q));
+        C.block(i, j, p, q).noalias() -= V.topLeftCorner(p, q).lazyProduct(b.transpose());
       }
       SolveTinyBlock(T1.block(i, i, p, p), b, C.block(i, j, p, q), true);
       iend = i;
@@ -219,7 +241,7 @@ void SteinSylvesterRec(const ConstMatrixRef& T1, const ConstMatrixRef& T2, Matri
     const Index m2 = m - h;
     // A22 X2 T2^T - X2 = C2 ; A11 X1 T2^T - X1 = C1 - A12 (X2 T2^T)
     SteinSylvesterRec(T1.bottomRightCorner(m2, m2), T2, C.bottomRows(m2));
-    const Matrix Y = C.bottomRows(m2) * T2.transpose();
+    const Matrix Y = TimesQuasiTriangularTransposed(C.bottomRows(m2), T2);
     C.topRows(h).noalias() -= T1.topRightCorner(h, m2) * Y;
     SteinSylvesterRec(T1.topLeftCorner(h, h), T2, C.topRows(h));
   } else {
@@ -227,7 +249,7 @@ void SteinSylvesterRec(const ConstMatrixRef& T1, const ConstMatrixRef& T2, Matri
     const Index n2 = n - h;
     // T1 Xb B22^T - Xb = Cb ; T1 Xa B11^T - Xa = Ca - (T1 Xb) B12^T
     SteinSylvesterRec(T1, T2.bottomRightCorner(n2, n2), C.rightCols(n2));
-    const Matrix Y = T1 * C.rightCols(n2);
+    const Matrix Y = QuasiTriangularTimes(T1, C.rightCols(n2));
     C.leftCols(h).noalias() -= Y * T2.topRightCorner(h, n2).transpose();
     SteinSylvesterRec(T1, T2.topLeftCorner(h, h), C.leftCols(h));
   }
@@ -277,9 +299,9 @@ void SteinSymRec(const ConstMatrixRef& T, MatrixRef C) {
   SteinSymRec(T22, C.bottomRightCorner(n2, n2));
   MirrorUpper(C.bottomRightCorner(n2, n2));
   Matrix N = T12 * C.bottomRightCorner(n2, n2);
-  C.topRightCorner(h, n2).noalias() -= N * T22.transpose();
+  C.topRightCorner(h, n2) -= TimesQuasiTriangularTransposed(N, T22);
   SteinSylvesterRec(T11, T22, C.topRightCorner(h, n2));
-  Matrix W = T11 * C.topRightCorner(h, n2);
+  Matrix W = QuasiTriangularTimes(T11, C.topRightCorner(h, n2));
   W += 0.5 * N;
   Syr2kUpper(-1.0, Matrix(T12), W, C.topLeftCorner(h, h));
   SteinSymRec(T11, C.topLeftCorner(h, h));
