@@ -6,6 +6,7 @@ add_executable(covprop_cli
   common.cpp
   command_lyap.cpp
   command_show.cpp
+  command_discretize.cpp command_propagate.cpp
 )
 set_target_properties(covprop_cli PROPERTIES OUTPUT_NAME covprop)
 target_link_libraries(covprop_cli PRIVATE covprop::covprop CLI11::CLI11)

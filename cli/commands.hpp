@@ -18,5 +18,9 @@ namespace covprop::cli {
 CommandAction SetupLyap(CLI::App* command);
 /// `covprop show P.mtx`: readable print of a matrix, with sigmas and correlations.
 CommandAction SetupShow(CLI::App* command);
+/// `covprop discretize F.mtx Qc.mtx --dt DT --phi PHI.mtx --qd QD.mtx`: Van Loan Phi and Q_d.
+CommandAction SetupDiscretize(CLI::App* command);
+/// `covprop propagate PHI.mtx QD.mtx P0.mtx --steps N`: P <- Phi P Phi' + Q_d, N times.
+CommandAction SetupPropagate(CLI::App* command);
 
 }  // namespace covprop::cli

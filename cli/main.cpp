@@ -38,6 +38,9 @@ const CommandEntry kCommands[] = {
     {"show", "Print a matrix readably; for a covariance also the standard deviations and the "
              "strongest correlations.",
      &SetupShow},
+    {"discretize", "Discretize dx/dt = F x + G w: Phi = exp(F dt) and Qd (Van Loan).",
+     &SetupDiscretize},
+    {"propagate", "Propagate P <- Phi P Phi' + Qd for N steps from P0.", &SetupPropagate},
 };
 
 // The deepest subcommand that was named on the command line, for the "see --help" hint.

@@ -6,6 +6,7 @@ target_sources(covprop PRIVATE
   src/hammarling.cpp
   src/iterative.cpp
   src/condition.cpp
+  src/discretization.cpp src/propagation.cpp
 )
 target_include_directories(covprop PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -678,38 +678,26 @@ LyapunovSolver& LyapunovSolver::operator=(LyapunovSolver&& other) noexcept {
   return *this;
 }
 
-LyapunovSolver& LyapunovSolver::compute(const Matrix& A) {
-  if (A.rows() != A.cols())
-    throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
-                                std::to_string(A.cols()) + ")");
-  CheckFinite(A, "A");
-  const auto start = Clock::now();
-  impl_->n = A.rows();
-  impl_->A = A;
-  impl_->E.resize(0, 0);
-  impl_->generalized = false;
-  impl_->Analyze();
-  impl_->computed = true;
-  impl_->compute_seconds = Seconds(start);
-  impl_->analysis.seconds = impl_->compute_seconds;
-  impl_->summary = impl_->analysis;
-  impl_->last_status = impl_->analysis_status;
-  return *this;
-}
+LyapunovSolver& LyapunovSolver::compute(const Matrix& A) { return Analyze(A, nullptr); }
 
 LyapunovSolver& LyapunovSolver::compute(const Matrix& A, const Matrix& E) {
+  return Analyze(A, &E);
+}
+
+LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
   if (A.rows() != A.cols())
     throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
                                 std::to_string(A.cols()) + ")");
-  if (E.rows() != A.rows() || E.cols() != A.cols())
+  if (E && (E->rows() != A.rows() || E->cols() != A.cols()))
     throw std::invalid_argument("E must have the size of A");
   CheckFinite(A, "A");
-  CheckFinite(E, "E");
+  if (E) CheckFinite(*E, "E");
   const auto start = Clock::now();
   impl_->n = A.rows();
   impl_->A = A;
-  impl_->E = E;
-  impl_->generalized = true;
+  if (E) impl_->E = *E;
+  else impl_->E.resize(0, 0);
+  impl_->generalized = E != nullptr;
   impl_->Analyze();
   impl_->computed = true;
   impl_->compute_seconds = Seconds(start);

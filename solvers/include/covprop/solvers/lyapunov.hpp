@@ -154,6 +154,8 @@ class LyapunovSolver {
   const LyapunovOptions& options() const;
 
  private:
+  LyapunovSolver& Analyze(const Matrix& A, const Matrix* E);
+
   struct Impl;
   Impl* impl_;
 };

@@ -1,0 +1,49 @@
+#pragma once
+/// \file
+/// Dense covariance propagation of a discrete-time model: \f$P_{k+1} = \Phi P_k \Phi^T + Q_d\f$.
+///
+/// For a stable \f$\Phi\f$ (spectral radius < 1) the iterates converge linearly, with rate
+/// \f$\rho(\Phi)^2\f$, to the steady state of the Stein equation \f$P = \Phi P \Phi^T + Q_d\f$
+/// (LyapunovSolver with EquationKind::kDiscrete). docs/discretization.md has the details.
+
+#include <string>
+#include <vector>
+
+#include "covprop/core/types.hpp"
+
+namespace covprop {
+
+/// Outcome of Propagate(); bad input throws instead.
+enum class PropagationStatus {
+  kSuccess,   ///< all steps done, P finite
+  kOverflow,  ///< P became non-finite; P holds the last finite iterate
+};
+const char* ToString(PropagationStatus status);
+
+/// What a propagation did.
+struct PropagationSummary {
+  PropagationStatus status = PropagationStatus::kSuccess;
+  std::string message;      ///< one line; why it stopped early
+  long long steps = 0;      ///< steps completed (the requested number on success)
+  double seconds = 0.0;     ///< time of the loop
+  double seconds_per_step = 0.0;  ///< seconds / steps (0 when no step was taken)
+  /// Both P0 and Qd were exactly symmetric; P is then kept exactly symmetric.
+  bool symmetric = true;
+  /// \f$\|P - P^T\|_F / \|P\|_F\f$ of the returned P (0 for P = 0).
+  double relative_asymmetry = 0.0;
+  std::vector<std::string> warnings;
+};
+
+/// Applies \f$P \leftarrow \Phi P \Phi^T + Q_d\f$ `steps` times, in place.
+///
+/// Buffers are allocated once before the loop. When P0 and Qd are exactly symmetric, each new
+/// iterate is symmetrized (an O(n^2) average of the two triangles), so rounding never makes P
+/// drift from symmetry; otherwise the recursion is applied as given, with a warning. When an
+/// iterate has a non-finite entry (overflow of an unstable Phi) the loop stops, P keeps the last
+/// finite iterate and the status is kOverflow.
+///
+/// Requirements (else std::invalid_argument): Phi n x n with n >= 1, Qd and *P n x n, all
+/// entries finite, steps >= 0, P not null. steps = 0 leaves P unchanged.
+PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps);
+
+}  // namespace covprop

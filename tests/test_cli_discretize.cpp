@@ -1,0 +1,374 @@
+// Command tests of `covprop discretize` and `covprop propagate`: run the built binary on small
+// inputs in a temporary directory; check exit status, the one-line diagnostics, JSON fields and
+// the result files against closed forms (seed Table 4.5 / ERRATA.md) and direct loops.
+
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "covprop/core/matrix_market.hpp"
+#include "covprop/core/types.hpp"
+#include "covprop/solvers/lyapunov.hpp"
+#include "test_support.hpp"
+
+namespace covprop {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int code = -1;  // exit status; -signal when killed by a signal
+  std::string out;
+  std::string err;
+};
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Local writer (independent of the library's): array general, 17 significant digits.
+void WriteMatrixFile(const fs::path& path, const Matrix& m) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  ASSERT_NE(f, nullptr) << path;
+  std::fprintf(f, "%%%%MatrixMarket matrix array real general\n%ld %ld\n",
+               static_cast<long>(m.rows()), static_cast<long>(m.cols()));
+  for (Eigen::Index j = 0; j < m.cols(); ++j)
+    for (Eigen::Index i = 0; i < m.rows(); ++i) std::fprintf(f, "%.17g\n", m(i, j));
+  std::fclose(f);
+}
+
+double RelErr(const Matrix& x, const Matrix& ref) { return (x - ref).norm() / ref.norm(); }
+
+bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// Value of a numeric JSON member written as "key": value (NaN for null or a missing key).
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::string tag = "\"" + key + "\": ";
+  const size_t at = json.find(tag);
+  if (at == std::string::npos) return std::nan("");
+  const char* begin = json.c_str() + at + tag.size();
+  char* end = nullptr;
+  const double v = std::strtod(begin, &end);
+  return end == begin ? std::nan("") : v;
+}
+
+// A diagnostic is exactly one line, "covprop: ...".
+void ExpectOneErrorLine(const RunResult& r) {
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "stderr: " << r.err;
+  EXPECT_FALSE(r.err.empty() || r.err.back() != '\n') << "stderr: " << r.err;
+  EXPECT_EQ(r.err.rfind("covprop: ", 0), 0u) << "stderr: " << r.err;
+}
+
+class CliDiscretizeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+#ifndef COVPROP_CLI_PATH
+    GTEST_SKIP() << "covprop command-line tool not built (COVPROP_BUILD_CLI=OFF)";
+#else
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("covprop_cli_disc_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    Matrix F(2, 2), Qc = Matrix::Zero(2, 2);
+    F << 0, 1, 0, 0;  // double integrator, Table 4.5 row 3
+    Qc(1, 1) = 0.5;
+    f_ = Write("F.mtx", F);
+    qc_ = Write("Qc.mtx", Qc);
+    phi_ = PathOf("Phi.mtx");
+    qd_ = PathOf("Qd.mtx");
+#endif
+  }
+  void TearDown() override {
+    std::error_code ec;
+    if (!dir_.empty()) fs::remove_all(dir_, ec);
+  }
+
+  std::string PathOf(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Write(const std::string& name, const Matrix& m) {
+    WriteMatrixFile(dir_ / name, m);
+    return PathOf(name);
+  }
+  std::string WriteText(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name, std::ios::binary) << text;
+    return PathOf(name);
+  }
+  bool Exists(const std::string& path) const { return fs::exists(path); }
+
+  // Runs covprop with `args`; stdin is /dev/null, stdout and stderr go to files.
+  RunResult Run(const std::vector<std::string>& args) {
+    RunResult r;
+#ifdef COVPROP_CLI_PATH
+    const std::string out_path = PathOf("stdout.txt");
+    const std::string err_path = PathOf("stderr.txt");
+    std::vector<std::string> all = {COVPROP_CLI_PATH};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (std::string& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const int in = ::open("/dev/null", O_RDONLY);
+      const int out = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (in < 0 || out < 0 || err < 0) ::_exit(127);
+      ::dup2(in, 0);
+      ::dup2(out, 1);
+      ::dup2(err, 2);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    EXPECT_GT(pid, 0) << "fork failed";
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+    EXPECT_GE(r.code, 0) << "covprop was killed by signal " << -r.code;
+    r.out = ReadText(out_path);
+    r.err = ReadText(err_path);
+    fs::remove(out_path);
+    fs::remove(err_path);
+#else
+    (void)args;
+#endif
+    return r;
+  }
+
+  // A bad-input run: exit 2, one line naming `part`, and no result file written.
+  void ExpectBadInput(const std::vector<std::string>& args, const std::string& part) {
+    const RunResult r = Run(args);
+    EXPECT_EQ(r.code, 2) << r.err;
+    ExpectOneErrorLine(r);
+    EXPECT_TRUE(Contains(r.err, part)) << "expected '" << part << "' in: " << r.err;
+    EXPECT_FALSE(Exists(phi_) || Exists(qd_) || Exists(PathOf("P.mtx"))) << r.err;
+  }
+
+  std::vector<std::string> DiscretizeArgs(const std::string& dt) const {
+    return {"discretize", f_, qc_, "--dt", dt, "--phi", phi_, "--qd", qd_};
+  }
+
+  fs::path dir_;
+  std::string f_, qc_, phi_, qd_;
+};
+
+// ---------------------------------------------------------------- discretize
+
+TEST_F(CliDiscretizeTest, DoubleIntegratorClosedFormWithJson) {
+  // ERRATA.md, Table 4.5 row 3: Q_d = q [[dt^3/3, dt^2/2], [dt^2/2, dt]], Phi = [[1, dt], [0, 1]].
+  auto args = DiscretizeArgs("0.4");
+  args.push_back("--json");
+  const RunResult r = Run(args);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  const double dt = 0.4, q = 0.5;
+  Matrix phi(2, 2), qd(2, 2);
+  phi << 1, dt, 0, 1;
+  qd << dt * dt * dt / 3, dt * dt / 2, dt * dt / 2, dt;
+  qd *= q;
+  EXPECT_LT(RelErr(ReadMatrixMarket(phi_), phi), 1e-15);
+  EXPECT_LT(RelErr(ReadMatrixMarket(qd_), qd), 1e-14);
+  EXPECT_EQ(JsonNumber(r.out, "n"), 2);
+  EXPECT_TRUE(Contains(r.out, "\"kind\": \"discretize\""));
+  EXPECT_TRUE(Contains(r.out, "\"method\": \"van-loan\""));
+  EXPECT_TRUE(Contains(r.out, "\"warnings\": []"));
+  EXPECT_EQ(JsonNumber(r.out, "iterations"), 0);
+  EXPECT_GE(JsonNumber(r.out, "seconds"), 0);
+  const double res = JsonNumber(r.out, "relative_residual");
+  EXPECT_GE(res, 0);
+  EXPECT_LT(res, 1e-14);
+}
+
+TEST_F(CliDiscretizeTest, AutoIsVanLoan) {
+  auto args = DiscretizeArgs("1");
+  args.insert(args.end(), {"--method", "auto", "--json"});
+  const RunResult r = Run(args);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"method\": \"van-loan\""));
+  Matrix qd(2, 2);  // Example 4.13 scaled by q = 0.5
+  qd << 1.0 / 3, 0.5, 0.5, 1;
+  EXPECT_LT(RelErr(ReadMatrixMarket(qd_), 0.5 * qd), 1e-14);
+}
+
+TEST_F(CliDiscretizeTest, Taylor1WithGAndWarning) {
+  Matrix F(2, 2), G(2, 1);
+  F << -1, 0.5, 0, -2;
+  G << 1, 2;
+  const auto f = Write("F2.mtx", F);
+  const auto g = Write("G.mtx", G);
+  const auto qc = Write("q1.mtx", Matrix::Constant(1, 1, 3.0));
+  const double dt = 0.5;  // ||F||_1 dt = 1.25 > 0.1: warning
+  const RunResult r = Run({"discretize", f, qc, "--dt", "0.5", "--g", g, "--phi", phi_, "--qd",
+                           qd_, "--method", "taylor1", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.err, "warning: ")) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"method\": \"taylor1\""));
+  EXPECT_TRUE(Contains(r.out, "first order"));
+  const Matrix phi = Matrix::Identity(2, 2) + dt * F;
+  const Matrix qd = 3.0 * dt * G * G.transpose();
+  EXPECT_LT(RelErr(ReadMatrixMarket(phi_), phi), 1e-15);
+  EXPECT_LT(RelErr(ReadMatrixMarket(qd_), qd), 1e-15);
+}
+
+TEST_F(CliDiscretizeTest, BadStepValues) {
+  for (const char* dt : {"abc", "nan", "inf", "-inf", "0", "-1", "1e999", "", "1.5x", " 1",
+                         "0x1p3"})
+    ExpectBadInput(DiscretizeArgs(dt), "--dt");
+}
+
+TEST_F(CliDiscretizeTest, BadMethodAndMissingOptions) {
+  auto args = DiscretizeArgs("1");
+  args.insert(args.end(), {"--method", "euler"});
+  ExpectBadInput(args, "euler");
+  ExpectBadInput({"discretize", f_, qc_, "--dt", "1", "--qd", qd_}, "--phi");
+  ExpectBadInput({"discretize", f_, qc_, "--dt", "1", "--phi", phi_}, "--qd");
+  ExpectBadInput({"discretize", f_, qc_, "--phi", phi_, "--qd", qd_}, "--dt");
+  ExpectBadInput({"discretize", f_, qc_, "--dt", "1", "--phi", phi_, "--qd", phi_}, "same file");
+  ExpectBadInput({"discretize", f_, qc_, "--dt", "1", "--phi", PathOf("no/Phi.mtx"), "--qd",
+                  qd_},
+                 "does not exist");
+}
+
+TEST_F(CliDiscretizeTest, BadFilesAreNamed) {
+  const auto missing = PathOf("missing.mtx");
+  ExpectBadInput({"discretize", missing, qc_, "--dt", "1", "--phi", phi_, "--qd", qd_},
+                 missing);
+  const auto rect = Write("rect.mtx", Matrix::Zero(2, 3));
+  ExpectBadInput({"discretize", rect, qc_, "--dt", "1", "--phi", phi_, "--qd", qd_}, rect);
+  const auto q3 = Write("Q3.mtx", Matrix::Identity(3, 3));
+  ExpectBadInput({"discretize", f_, q3, "--dt", "1", "--phi", phi_, "--qd", qd_}, q3);
+  const auto g3 = Write("G3.mtx", Matrix::Identity(3, 1));
+  ExpectBadInput({"discretize", f_, qc_, "--dt", "1", "--g", g3, "--phi", phi_, "--qd", qd_}, g3);
+  const auto g21 = Write("G21.mtx", Matrix::Identity(2, 1));  // Qc must then be 1 x 1
+  ExpectBadInput({"discretize", f_, qc_, "--dt", "1", "--g", g21, "--phi", phi_, "--qd", qd_},
+                 qc_);
+  const auto nan = WriteText("nan.mtx", "%%MatrixMarket matrix array real general\n1 1\nnan\n");
+  ExpectBadInput({"discretize", nan, nan, "--dt", "1", "--phi", phi_, "--qd", qd_}, nan);
+  const auto garbage = WriteText("garbage.mtx", "not a matrix\n");
+  ExpectBadInput({"discretize", f_, garbage, "--dt", "1", "--phi", phi_, "--qd", qd_}, garbage);
+}
+
+TEST_F(CliDiscretizeTest, OverflowExitsOneWithoutFiles) {
+  const auto f = Write("big.mtx", Matrix::Constant(1, 1, 1000.0));
+  const auto q = Write("one.mtx", Matrix::Constant(1, 1, 1.0));
+  const RunResult r = Run({"discretize", f, q, "--dt", "10", "--phi", phi_, "--qd", qd_});
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r);
+  EXPECT_FALSE(Exists(phi_) || Exists(qd_));
+}
+
+// ---------------------------------------------------------------- propagate
+
+TEST_F(CliDiscretizeTest, PropagateEqualsDirectLoop) {
+  const Matrix Phi = test::RandomNormal(4, 4, 31) * 0.4;
+  const Matrix Qd = test::RandomPsd(4, 2, 32);
+  const Matrix P0 = test::RandomPsd(4, 4, 33);
+  const auto a = Write("A.mtx", Phi), q = Write("Q.mtx", Qd), p0 = Write("P0.mtx", P0);
+  const auto out = PathOf("P.mtx");
+  const RunResult r = Run({"propagate", a, q, p0, "--steps", "25", "-o", out, "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  Matrix ref = P0;
+  for (int k = 0; k < 25; ++k) ref = Matrix(Phi * ref * Phi.transpose() + Qd);
+  const Matrix P = ReadMatrixMarket(out);
+  EXPECT_LT(RelErr(P, ref), 1e-13);
+  EXPECT_TRUE(P == P.transpose());
+  EXPECT_EQ(JsonNumber(r.out, "n"), 4);
+  EXPECT_TRUE(Contains(r.out, "\"kind\": \"propagate\""));
+  EXPECT_TRUE(Contains(r.out, "\"method\": "));
+  EXPECT_TRUE(Contains(r.out, "\"warnings\": []"));
+  EXPECT_EQ(JsonNumber(r.out, "relative_residual"), 0.0);  // asymmetry of an exactly symmetric P
+  EXPECT_GE(JsonNumber(r.out, "seconds"), 0);
+  EXPECT_GE(JsonNumber(r.out, "seconds_per_step"), 0);
+  EXPECT_FALSE(std::isnan(JsonNumber(r.out, "iterations")));
+}
+
+TEST_F(CliDiscretizeTest, DiscretizeThenPropagateReachesSteinSteadyState) {
+  // Gauss-Markov pair (seed Table 4.5 row 2) in two states; 2000 steps of rho = e^{-0.05}.
+  Matrix F(2, 2);
+  F << -0.5, 0.2, 0, -1.0;
+  const auto f = Write("F2.mtx", F);
+  const auto q = Write("Q2.mtx", Matrix::Identity(2, 2));
+  ASSERT_EQ(Run({"discretize", f, q, "--dt", "0.1", "--phi", phi_, "--qd", qd_}).code, 0);
+  const auto p0 = Write("P0.mtx", Matrix::Zero(2, 2));
+  const RunResult r = Run({"propagate", phi_, qd_, p0, "--steps", "2000"});  // P to stdout
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream in(r.out);
+  const Matrix P = ReadMatrixMarket(in, "stdout");
+  // Continuous steady state: the discrete recursion has the same fixed point.
+  Matrix Pc;
+  ASSERT_EQ(SolveLyapunov(EquationKind::kContinuous, F, Matrix::Identity(2, 2), &Pc).status,
+            SolveStatus::kSuccess);
+  EXPECT_LT(RelErr(P, Pc), 1e-12);
+}
+
+TEST_F(CliDiscretizeTest, PropagateZeroStepsGivesP0) {
+  const Matrix P0 = test::RandomPsd(3, 3, 41);
+  const auto a = Write("A.mtx", test::RandomNormal(3, 3, 42));
+  const auto q = Write("Q.mtx", test::RandomPsd(3, 3, 43));
+  const auto p0 = Write("P0.mtx", P0);
+  const auto out = PathOf("P.mtx");
+  const RunResult r = Run({"propagate", a, q, p0, "--steps", "0", "-o", out});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(ReadMatrixMarket(out) == P0);
+}
+
+TEST_F(CliDiscretizeTest, PropagateBadSteps) {
+  const auto i2 = Write("I.mtx", Matrix::Identity(2, 2));
+  const auto out = PathOf("P.mtx");
+  for (const char* steps : {"-1", "1.5", "1e3", "", "abc", "+3", " 5",
+                            "99999999999999999999999"})
+    ExpectBadInput({"propagate", i2, i2, i2, "--steps", steps, "-o", out}, "--steps");
+  ExpectBadInput({"propagate", i2, i2, i2, "-o", out}, "--steps");
+}
+
+TEST_F(CliDiscretizeTest, PropagateBadFilesAreNamed) {
+  const auto i2 = Write("I.mtx", Matrix::Identity(2, 2));
+  const auto i3 = Write("I3.mtx", Matrix::Identity(3, 3));
+  const auto rect = Write("rect.mtx", Matrix::Zero(2, 3));
+  const auto out = PathOf("P.mtx");
+  ExpectBadInput({"propagate", rect, i2, i2, "--steps", "1", "-o", out}, rect);
+  ExpectBadInput({"propagate", i2, i3, i2, "--steps", "1", "-o", out}, i3);
+  ExpectBadInput({"propagate", i2, i2, i3, "--steps", "1", "-o", out}, i3);
+  const auto missing = PathOf("missing.mtx");
+  ExpectBadInput({"propagate", i2, i2, missing, "--steps", "1", "-o", out}, missing);
+  const auto inf = WriteText("inf.mtx", "%%MatrixMarket matrix array real general\n1 1\ninf\n");
+  const auto one = Write("one.mtx", Matrix::Identity(1, 1));
+  ExpectBadInput({"propagate", one, inf, one, "--steps", "1", "-o", out}, inf);
+  ExpectBadInput({"propagate", i2, i2, i2, "--steps", "1", "-o", PathOf("no/P.mtx")},
+                 "does not exist");
+}
+
+TEST_F(CliDiscretizeTest, PropagateOverflowExitsOneWithoutOutput) {
+  const auto a = Write("A.mtx", Matrix::Identity(2, 2) * 10.0);
+  const auto i2 = Write("I.mtx", Matrix::Identity(2, 2));
+  const auto out = PathOf("P.mtx");
+  const RunResult r = Run({"propagate", a, i2, i2, "--steps", "1000", "-o", out});
+  EXPECT_EQ(r.code, 1);
+  ExpectOneErrorLine(r);
+  EXPECT_TRUE(Contains(r.err, "non-finite")) << r.err;
+  EXPECT_FALSE(Exists(out));
+  // To standard output: nothing printed but the error.
+  const RunResult s = Run({"propagate", a, i2, i2, "--steps", "1000"});
+  EXPECT_EQ(s.code, 1);
+  EXPECT_EQ(s.out, "");
+}
+
+}  // namespace
+}  // namespace covprop

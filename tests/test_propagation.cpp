@@ -1,0 +1,116 @@
+// Tests of Propagate(): equality with a direct loop, convergence to the Stein steady state
+// of LyapunovSolver, exact symmetry, steps = 0, overflow and bad input.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "covprop/solvers/lyapunov.hpp"
+#include "covprop/solvers/propagation.hpp"
+#include "test_support.hpp"
+
+namespace covprop {
+namespace {
+
+double RelErr(const Matrix& x, const Matrix& ref) { return (x - ref).norm() / ref.norm(); }
+
+TEST(Propagation, EqualsDirectLoop) {
+  const Matrix Phi = test::RandomNormal(5, 5, 1) * 0.5;
+  const Matrix Qd = test::RandomPsd(5, 3, 2);
+  const Matrix P0 = test::RandomPsd(5, 5, 3);
+  Matrix ref = P0;
+  for (int k = 0; k < 7; ++k) ref = Matrix(Phi * ref * Phi.transpose() + Qd);
+  Matrix P = P0;
+  const auto s = Propagate(Phi, Qd, &P, 7);
+  ASSERT_EQ(s.status, PropagationStatus::kSuccess);
+  EXPECT_EQ(s.steps, 7);
+  EXPECT_TRUE(s.symmetric);
+  EXPECT_TRUE(s.warnings.empty());
+  EXPECT_LT(RelErr(P, ref), 1e-13);
+  EXPECT_TRUE(P == P.transpose());
+  EXPECT_EQ(s.relative_asymmetry, 0.0);
+  EXPECT_GE(s.seconds, 0.0);
+  EXPECT_NEAR(s.seconds_per_step * 7, s.seconds, 1e-12);
+}
+
+TEST(Propagation, ScalarClosedForm) {
+  // p_k = a^2k p0 + q (1 - a^2k) / (1 - a^2).
+  const double a = 0.8, q = 0.5, p0 = 3.0;
+  Matrix P = Matrix::Constant(1, 1, p0);
+  Propagate(Matrix::Constant(1, 1, a), Matrix::Constant(1, 1, q), &P, 10);
+  const double a2k = std::pow(a * a, 10);
+  EXPECT_NEAR(P(0, 0), a2k * p0 + q * (1 - a2k) / (1 - a * a), 1e-14);
+}
+
+TEST(Propagation, ConvergesToSteinSteadyState) {
+  const Matrix Phi = test::RandomStableDiscrete(6, 5, 0.9);
+  const Matrix Qd = test::RandomPsd(6, 2, 6);
+  Matrix Pss;
+  ASSERT_EQ(SolveLyapunov(EquationKind::kDiscrete, Phi, Qd, &Pss).status, SolveStatus::kSuccess);
+  Matrix P = Matrix::Zero(6, 6);
+  const auto s = Propagate(Phi, Qd, &P, 2000);
+  ASSERT_EQ(s.status, PropagationStatus::kSuccess);
+  EXPECT_LT(RelErr(P, Pss), 1e-12);
+  EXPECT_TRUE(P == P.transpose());
+  EXPECT_LT(RelativeResidual(EquationKind::kDiscrete, Phi, Qd, P), 1e-14);
+}
+
+TEST(Propagation, ZeroStepsReturnsP0) {
+  const Matrix P0 = test::RandomNormal(3, 3, 9);  // need not be symmetric
+  Matrix P = P0;
+  const auto s = Propagate(test::RandomNormal(3, 3, 10), test::RandomPsd(3, 3, 11), &P, 0);
+  EXPECT_EQ(s.status, PropagationStatus::kSuccess);
+  EXPECT_EQ(s.steps, 0);
+  EXPECT_EQ(s.seconds_per_step, 0.0);
+  EXPECT_TRUE(P == P0);
+}
+
+TEST(Propagation, NonSymmetricInputIsAppliedAsGivenWithWarning) {
+  const Matrix Phi = test::RandomNormal(3, 3, 12) * 0.5;
+  const Matrix Qd = test::RandomNormal(3, 3, 13);
+  const Matrix P0 = test::RandomPsd(3, 3, 14);
+  Matrix ref = P0;
+  for (int k = 0; k < 3; ++k) ref = Matrix(Phi * ref * Phi.transpose() + Qd);
+  Matrix P = P0;
+  const auto s = Propagate(Phi, Qd, &P, 3);
+  EXPECT_FALSE(s.symmetric);
+  EXPECT_EQ(s.warnings.size(), 1u);
+  EXPECT_LT(RelErr(P, ref), 1e-14);
+  EXPECT_GT(s.relative_asymmetry, 1e-3);
+}
+
+TEST(Propagation, OverflowStopsWithLastFiniteIterate) {
+  const Matrix Phi = Matrix::Identity(2, 2) * 10.0;
+  Matrix P = Matrix::Identity(2, 2);
+  const auto s = Propagate(Phi, Matrix::Identity(2, 2), &P, 1000);
+  EXPECT_EQ(s.status, PropagationStatus::kOverflow);
+  EXPECT_GT(s.steps, 100);
+  EXPECT_LT(s.steps, 1000);
+  EXPECT_FALSE(s.message.empty());
+  EXPECT_TRUE(P.allFinite());
+  EXPECT_GT(P(0, 0), 1e300);
+}
+
+TEST(Propagation, BadInputThrows) {
+  const Matrix I = Matrix::Identity(2, 2);
+  Matrix P = I;
+  EXPECT_THROW(Propagate(I, I, nullptr, 1), std::invalid_argument);
+  EXPECT_THROW(Propagate(Matrix::Zero(2, 3), I, &P, 1), std::invalid_argument);
+  EXPECT_THROW(Propagate(Matrix(0, 0), Matrix(0, 0), &P, 1), std::invalid_argument);
+  EXPECT_THROW(Propagate(I, Matrix::Identity(3, 3), &P, 1), std::invalid_argument);
+  Matrix P3 = Matrix::Identity(3, 3);
+  EXPECT_THROW(Propagate(I, I, &P3, 1), std::invalid_argument);
+  EXPECT_THROW(Propagate(I, I, &P, -1), std::invalid_argument);
+  Matrix bad = I;
+  bad(0, 1) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(Propagate(bad, I, &P, 1), std::invalid_argument);
+  EXPECT_THROW(Propagate(I, bad, &P, 1), std::invalid_argument);
+  EXPECT_THROW(Propagate(I, I, &bad, 1), std::invalid_argument);
+  EXPECT_TRUE(P == I);  // untouched by the rejected calls
+}
+
+}  // namespace
+}  // namespace covprop
