@@ -325,8 +325,6 @@ std::vector<RandomCase> RandomCases() {
     for (LyapunovMethod m : kAllMethods) {
       if (!Applies(m, kind)) continue;
       for (int n : {1, 2, 3, 5, 10, 33, 100, 300}) {
-        // The O(n^3)-per-iteration Smith steps are slow at n = 300 in CI; doubling covers it.
-        if (m == LyapunovMethod::kSmith && n > 100) continue;
         cases.push_back({kind, m, n});
       }
     }
