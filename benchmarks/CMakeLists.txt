@@ -1,4 +1,5 @@
-# covprop-bench: covprop's dense Lyapunov methods against SLICOT SB03MD (see docs/benchmarks.md;
+# covprop-bench: covprop's dense Lyapunov methods against SLICOT SB03MD/SB03OD and LAPACK, plus
+# discretization and propagation (see docs/benchmarks.md;
 # scripts/bench builds, runs and writes the report). SLICOT is linked here only, never into the
 # library.
 find_package(benchmark REQUIRED)
@@ -9,7 +10,7 @@ if(NOT SLICOT_LIBRARY)
     "or configure with -DCOVPROP_BUILD_BENCHMARKS=OFF")
 endif()
 
-add_executable(covprop-bench lyapunov_bench.cpp reference_bench.cpp)
+add_executable(covprop-bench lyapunov_bench.cpp reference_bench.cpp dynamics_bench.cpp)
 target_link_libraries(covprop-bench PRIVATE
   covprop::covprop benchmark::benchmark ${SLICOT_LIBRARY} LAPACK::LAPACK BLAS::BLAS)
 target_compile_options(covprop-bench PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

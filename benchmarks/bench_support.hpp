@@ -10,6 +10,7 @@
 /// The normal deviates come from std::mt19937_64 (bit-exact everywhere) through our own
 /// Box-Muller transform, because std::normal_distribution differs between standard libraries.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,23 @@ const Matrix& ReferenceSolution(EquationKind kind, int n);
 /// X Y^T with dgemm (square matrices).
 Matrix MultiplyABt(const Matrix& X, const Matrix& Y);
 
+/// op(X) op(Y) with dgemm (square n x n; trans 'N' or 'T').
+Matrix Gemm(char trans_x, char trans_y, const Matrix& X, const Matrix& Y);
+
+/// n x n matrix of N(0,1)/sqrt(n) entries from the reproducible normal stream of this seed.
+Matrix RandomScaled(int n, std::uint64_t seed);
+
+/// Nominal flop count of one dense Schur-based Lyapunov/Stein solve: 25 n^3 for the real Schur
+/// form with vectors plus 8 n^3 for transformation, triangular solve and back-transformation.
+/// Nominal, not counted: it only puts the dense cases on one GFLOP/s scale.
+inline double NominalLyapunovFlops(int n) {
+  return 33.0 * static_cast<double>(n) * n * n;
+}
+
+/// Sets the "nominal_flops" rate counter (NominalLyapunovFlops per iteration; Google Benchmark
+/// divides by the measured time, so the JSON value is in flop/s).
+void SetNominalFlops(benchmark::State& state, int n);
+
 /// A residual above this means the solution (or our use of a reference routine) is wrong.
 inline constexpr double kResidualSanityLimit = 1e-10;
 
@@ -59,8 +77,14 @@ std::string KindName(EquationKind kind);
 benchmark::internal::Benchmark* Configure(benchmark::internal::Benchmark* b,
                                           const std::vector<int>& sizes);
 
-/// Registers the reference cases for every size: sb03md, sb03md_sep, sb03md_fact_f, dgees, dgemm.
+/// Registers the reference cases for every size: sb03md, sb03md_sep, sb03md_fact_f, sb03od,
+/// lapack_trsyl, dgees, dgemm.
 void RegisterReferenceBenchmarks(const std::vector<int>& sizes);
+
+/// Registers the discretization (covprop::Discretize, Van Loan) and dense propagation
+/// (covprop::Propagate against a plain Eigen P = Phi P Phi^T + Qd) cases at the state counts
+/// of kDynamicsSizes that max_n allows (see dynamics_bench.cpp).
+void RegisterDynamicsBenchmarks(int max_n);
 
 /// Number of OpenBLAS threads (0 when the BLAS is not OpenBLAS).
 int BlasThreads();

@@ -3,16 +3,19 @@
 /// dgees and BLAS dgemm as context, on identical deterministic problems (bench_support.hpp).
 ///
 /// Cases (milliseconds; real_time is wall clock, cpu_time the whole process's CPU time; n = 50
-/// ... 1000, capped by --max-n=N or COVPROP_BENCH_MAX_N):
+/// ... 1000 by default, 2000 too with --max-n=2000; capped by --max-n=N or COVPROP_BENCH_MAX_N):
 ///   covprop/<kind>/<method>/equal/n:N     refinement_steps = 0, estimate_condition = 0: the same
 ///                                         work as SB03MD with JOB='X' (solution only)
 ///   covprop/<kind>/<method>/defaults/n:N  the library's default options (what `covprop lyap` does)
 ///   covprop_phase/<kind>/compute|solve    LyapunovSolver::compute (Schur, analysis) and solve
 ///                                         (given the factorization), bartels-stewart, equal work
-///   sb03md, sb03md_sep, sb03md_fact_f, dgees, dgemm   the reference cases (reference_bench.cpp)
+///   sb03md, sb03md_sep, sb03md_fact_f, sb03od, lapack_trsyl, dgees, dgemm
+///                                         the reference cases (reference_bench.cpp)
+///   discretize/..., propagate/...         Van Loan and dense propagation (dynamics_bench.cpp)
 /// Counters: relative_residual (CONTRACTS.md, recomputed here with BLAS, not the library's own
 /// number), reported_residual (the library's), iterations, refinement_steps, library_seconds
-/// (LyapunovSummary::seconds), diff_vs_sb03md (||P - P_sb03md||_F / ||P_sb03md||_F).
+/// (LyapunovSummary::seconds), diff_vs_sb03md (||P - P_sb03md||_F / ||P_sb03md||_F),
+/// nominal_flops (NominalLyapunovFlops(n) = 33 n^3 per solve over the time: nominal GFLOP/s).
 /// Ratios against SB03MD are formed from one run's JSON by scripts/bench.
 
 #include <cerrno>
@@ -47,7 +50,8 @@ constexpr MethodCase kMethods[] = {
     {LyapunovMethod::kAuto, "auto", false, false},
 };
 
-const std::vector<int> kAllSizes = {50, 100, 200, 500, 1000};
+// 2000 only when asked for (--max-n=2000): the default cap is 1000.
+const std::vector<int> kAllSizes = {50, 100, 200, 500, 1000, 2000};
 
 LyapunovOptions MakeOptions(LyapunovMethod method, bool equal_work) {
   LyapunovOptions options;
@@ -71,6 +75,7 @@ void ReportSolution(benchmark::State& state, EquationKind kind, const Problem& p
   state.counters["refinement_steps"] = summary.refinement_steps;
   state.counters["library_seconds"] = summary.seconds;
   state.counters["diff_vs_sb03md"] = (P - reference).norm() / reference.norm();
+  SetNominalFlops(state, problem.n);
   std::string label = std::string("used=") + ToString(summary.method);
   if (!(residual <= kResidualSanityLimit)) label += " RESIDUAL-ABOVE-1e-10";
   state.SetLabel(label);
@@ -244,6 +249,7 @@ int main(int argc, char** argv) {
   // Reference cases first: SB03MD's verification then fails (and aborts) before anything else.
   RegisterReferenceBenchmarks(sizes);
   RegisterCovpropBenchmarks(sizes);
+  RegisterDynamicsBenchmarks(max_n);
 
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

@@ -46,6 +46,25 @@ void dgeev_(const char* jobvl, const char* jobvr, const int* n, double* a, const
             double* work, const int* lwork, int* info, std::size_t jobvl_len,
             std::size_t jobvr_len);
 
+// SB03OD (SLICOT 5.0): Hammarling's method for the Cholesky factor U of X = op(U)^T op(U) in
+// op(A)^T X + X op(A) = -scale^2 op(B)^T op(B) (DICO='C') or
+// op(A)^T X op(A) - X = -scale^2 op(B)^T op(B) (DICO='D'); op(K) = K^T when TRANS='T'.
+void sb03od_(const char* dico, const char* fact, const char* trans, const int* n, const int* m,
+             double* a, const int* lda, double* q, const int* ldq, double* b, const int* ldb,
+             double* scale, double* wr, double* wi, double* dwork, const int* ldwork, int* info,
+             std::size_t dico_len, std::size_t fact_len, std::size_t trans_len);
+
+// LAPACK: op(A) X + isgn X op(B) = scale C with A, B upper quasi-triangular (Schur forms).
+void dtrsyl_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n,
+             const double* a, const int* lda, const double* b, const int* ldb, double* c,
+             const int* ldc, double* scale, int* info, std::size_t trana_len,
+             std::size_t tranb_len);
+
+void dgetrf_(const int* m, const int* n, double* a, const int* lda, int* ipiv, int* info);
+
+void dgetrs_(const char* trans, const int* n, const int* nrhs, const double* a, const int* lda,
+             const int* ipiv, double* b, const int* ldb, int* info, std::size_t trans_len);
+
 #ifndef EIGEN_USE_BLAS
 // covprop::covprop makes EIGEN_USE_BLAS public, and then Eigen/src/misc/blas.h declares dgemm_
 // (without the hidden lengths, which a one-character argument does not need).
@@ -69,6 +88,8 @@ std::string Sci(double value) {
   return text;
 }
 
+}  // namespace
+
 /// C = op(X) op(Y) with dgemm (square n x n).
 Matrix Gemm(char trans_x, char trans_y, const Matrix& X, const Matrix& Y) {
   const int n = static_cast<int>(X.rows());
@@ -78,6 +99,8 @@ Matrix Gemm(char trans_x, char trans_y, const Matrix& X, const Matrix& Y) {
   dgemm_(&trans_x, &trans_y, &n, &n, &n, &one, X.data(), &n, Y.data(), &n, &zero, C.data(), &n);
   return C;
 }
+
+namespace {
 
 /// Normal deviates from mt19937_64 via Box-Muller (reproducible across standard libraries).
 class NormalStream {
@@ -104,6 +127,8 @@ class NormalStream {
   double spare_ = 0.0;
 };
 
+}  // namespace
+
 /// n x n matrix of N(0,1)/sqrt(n) entries, column by column.
 Matrix RandomScaled(int n, std::uint64_t seed) {
   NormalStream stream(seed);
@@ -114,6 +139,8 @@ Matrix RandomScaled(int n, std::uint64_t seed) {
   }
   return M;
 }
+
+namespace {
 
 std::uint64_t Seed(int n, int tag) {
   return 0x636F7670726F70ULL ^ (static_cast<std::uint64_t>(n) << 8) ^
@@ -268,6 +295,7 @@ void RunSb03md(benchmark::State& state, EquationKind kind, char job) {
   state.counters["relative_residual"] = ContractResidual(kind, problem.A, problem.Q, P);
   state.counters["scale"] = out.scale;
   state.counters["iterations"] = 0;
+  SetNominalFlops(state, n);
   if (job == 'B') {
     state.counters["sep"] = out.sep;
     state.counters["ferr"] = out.ferr;
@@ -296,6 +324,209 @@ void RunSb03mdFactored(benchmark::State& state, EquationKind kind) {
   }
   const Matrix P = work.c / out.scale;
   state.counters["relative_residual"] = ContractResidual(kind, problem.A, problem.Q, P);
+}
+
+// ---------------------------------------------------------------------------------------------
+// SB03OD
+
+struct Sb03odWork {
+  explicit Sb03odWork(int n)
+      : a(n, n), q(n, n), b(n, n), wr(std::max(n, 1)), wi(std::max(n, 1)) {
+    Matrix probe = Matrix::Identity(n, n);
+    std::vector<int> bwork(std::max(n, 1));
+    int sdim = 0;
+    int info = 0;
+    int lwork = -1;
+    double query = 0.0;
+    dgees_("V", "N", SelectNone, &n, probe.data(), &n, &sdim, wr.data(), wi.data(), q.data(), &n,
+           &query, &lwork, bwork.data(), &info, 1, 1);
+    // The documented minimum is max(1, 4N + min(M, N)); more lets dgees inside block.
+    ldwork = std::max({5 * n, static_cast<int>(query), 1});
+    dwork.resize(ldwork);
+  }
+  Matrix a, q, b;
+  std::vector<double> wr, wi;
+  std::vector<double> dwork;
+  int ldwork = 1;
+};
+
+/// One SB03OD call (FACT='N', TRANS='T', M = N) on work.a / work.b; returns info, sets *scale.
+int CallSb03od(EquationKind kind, int n, Sb03odWork* work, double* scale) {
+  const char dico = kind == EquationKind::kContinuous ? 'C' : 'D';
+  int info = 0;
+  sb03od_(&dico, "N", "T", &n, &n, work->a.data(), &n, work->q.data(), &n, work->b.data(), &n,
+          scale, work->wr.data(), work->wi.data(), work->dwork.data(), &work->ldwork, &info, 1,
+          1, 1);
+  return info;
+}
+
+/// P = (U/scale)(U/scale)^T from the upper triangle of work.b.
+Matrix Sb03odSolution(const Sb03odWork& work, double scale) {
+  const Matrix U = work.b.triangularView<Eigen::Upper>().toDenseMatrix() / scale;
+  return Gemm('N', 'T', U, U);
+}
+
+/// Set-up check, once per problem: the residual of P = U U^T proves the mapping (or aborts).
+void VerifySb03od(EquationKind kind, int n) {
+  static std::map<std::pair<int, int>, bool> done;
+  bool& ok = done[{static_cast<int>(kind), n}];
+  if (ok) return;
+  const Problem& problem = GetProblem(kind, n);
+  Sb03odWork work(n);
+  work.a = problem.A;
+  work.b = problem.B;
+  double scale = 1.0;
+  const int info = CallSb03od(kind, n, &work, &scale);
+  if (info != 0) {
+    Fail("SB03OD failed on the " + KindName(kind) + " problem n=" + std::to_string(n) +
+         " (info " + std::to_string(info) + ")");
+  }
+  const double residual =
+      ContractResidual(kind, problem.A, problem.Q, Sb03odSolution(work, scale));
+  if (!(residual <= kResidualSanityLimit)) {
+    Fail("SB03OD solution of the " + KindName(kind) + " problem n=" + std::to_string(n) +
+         " has relative residual " + Sci(residual) +
+         " (limit 1e-10): the mapping onto SB03OD's convention is wrong; no comparison made");
+  }
+  ok = true;
+}
+
+/// sb03od/<kind>/n: Cholesky factor of P, Schur form included (compare covprop hammarling).
+void RunSb03od(benchmark::State& state, EquationKind kind) {
+  const int n = static_cast<int>(state.range(0));
+  const Problem& problem = GetProblem(kind, n);
+  VerifySb03od(kind, n);
+  Sb03odWork work(n);
+  double scale = 1.0;
+  int info = 0;
+  for (auto _ : state) {
+    work.a = problem.A;
+    work.b = problem.B;
+    info = CallSb03od(kind, n, &work, &scale);
+    benchmark::DoNotOptimize(work.b.data());
+    benchmark::ClobberMemory();
+  }
+  if (info != 0) {
+    state.SkipWithError(("SB03OD info " + std::to_string(info)).c_str());
+    return;
+  }
+  const Matrix P = Sb03odSolution(work, scale);
+  const Matrix& reference = ReferenceSolution(kind, n);
+  state.counters["relative_residual"] = ContractResidual(kind, problem.A, problem.Q, P);
+  state.counters["diff_vs_sb03md"] = (P - reference).norm() / reference.norm();
+  state.counters["scale"] = scale;
+  SetNominalFlops(state, n);
+}
+
+// ---------------------------------------------------------------------------------------------
+// lapack_trsyl: SciPy's LAPACK route
+
+/// Work arrays of the dgees + dtrsyl route.
+struct TrsylWork {
+  explicit TrsylWork(int n)
+      : t(n, n), z(n, n), c(n, n), lu(n, n), wr(std::max(n, 1)), wi(std::max(n, 1)),
+        bwork(std::max(n, 1)), ipiv(std::max(n, 1)) {
+    Matrix probe = Matrix::Identity(n, n);
+    int sdim = 0;
+    int info = 0;
+    int query_lwork = -1;
+    double query = 0.0;
+    dgees_("V", "N", SelectNone, &n, probe.data(), &n, &sdim, wr.data(), wi.data(), z.data(), &n,
+           &query, &query_lwork, bwork.data(), &info, 1, 1);
+    lwork = std::max({3 * n, static_cast<int>(query), 1});
+    work.resize(lwork);
+  }
+  Matrix t, z, c, lu;
+  std::vector<double> wr, wi;
+  std::vector<int> bwork, ipiv;
+  std::vector<double> work;
+  int lwork = 1;
+};
+
+/// Solves M P + P M^T + C = 0 by dgees + dtrsyl; returns a LAPACK info (0 on success).
+int SolveContinuousTrsyl(const Matrix& M, const Matrix& C, TrsylWork* w, Matrix* P) {
+  const int n = static_cast<int>(M.rows());
+  int sdim = 0;
+  int info = 0;
+  w->t = M;
+  dgees_("V", "N", SelectNone, &n, w->t.data(), &n, &sdim, w->wr.data(), w->wi.data(),
+         w->z.data(), &n, w->work.data(), &w->lwork, w->bwork.data(), &info, 1, 1);
+  if (info != 0) return info;
+  // T X + X T^T = -Z^T C Z with X = Z^T P Z.
+  w->c = -Gemm('T', 'N', w->z, Gemm('N', 'N', C, w->z));
+  const int isgn = 1;
+  double scale = 1.0;
+  dtrsyl_("N", "T", &isgn, &n, &n, w->t.data(), &n, w->t.data(), &n, w->c.data(), &n, &scale,
+          &info, 1, 1);
+  if (info < 0) return info;  // info = 1 only warns (perturbed eigenvalues), as SciPy accepts
+  *P = Gemm('N', 'T', Gemm('N', 'N', w->z, w->c), w->z) / scale;
+  return 0;
+}
+
+/// One lapack_trsyl solve of our equation of this kind; returns a LAPACK info.
+int SolveTrsyl(EquationKind kind, const Problem& problem, TrsylWork* w, Matrix* P) {
+  if (kind == EquationKind::kContinuous) return SolveContinuousTrsyl(problem.A, problem.Q, w, P);
+  // Bilinear transform: M = (A + I)^{-1} (A - I), C = 2 (A + I)^{-1} Q (A + I)^{-T}.
+  const int n = problem.n;
+  int info = 0;
+  w->lu = problem.A;
+  w->lu.diagonal().array() += 1.0;
+  dgetrf_(&n, &n, w->lu.data(), &n, w->ipiv.data(), &info);
+  if (info != 0) return info;
+  Matrix M = problem.A;
+  M.diagonal().array() -= 1.0;
+  dgetrs_("N", &n, &n, w->lu.data(), &n, w->ipiv.data(), M.data(), &n, &info, 1);
+  Matrix Y = problem.Q;  // (A + I)^{-1} Q
+  dgetrs_("N", &n, &n, w->lu.data(), &n, w->ipiv.data(), Y.data(), &n, &info, 1);
+  Matrix C = Y.transpose();  // Q (A + I)^{-T}, Q symmetric
+  dgetrs_("N", &n, &n, w->lu.data(), &n, w->ipiv.data(), C.data(), &n, &info, 1);
+  C *= 2.0;
+  C = 0.5 * (C + C.transpose()).eval();
+  return SolveContinuousTrsyl(M, C, w, P);
+}
+
+void VerifyTrsyl(EquationKind kind, int n) {
+  static std::map<std::pair<int, int>, bool> done;
+  bool& ok = done[{static_cast<int>(kind), n}];
+  if (ok) return;
+  const Problem& problem = GetProblem(kind, n);
+  TrsylWork work(n);
+  Matrix P;
+  const int info = SolveTrsyl(kind, problem, &work, &P);
+  if (info != 0) {
+    Fail("lapack_trsyl failed on the " + KindName(kind) + " problem n=" + std::to_string(n) +
+         " (info " + std::to_string(info) + ")");
+  }
+  const double residual = ContractResidual(kind, problem.A, problem.Q, P);
+  if (!(residual <= kResidualSanityLimit)) {
+    Fail("lapack_trsyl solution of the " + KindName(kind) + " problem n=" + std::to_string(n) +
+         " has relative residual " + Sci(residual) +
+         " (limit 1e-10): the dgees/dtrsyl route is wrong; no comparison made");
+  }
+  ok = true;
+}
+
+/// lapack_trsyl/<kind>/n: SciPy's solve_continuous/discrete_lyapunov route (dgees + dtrsyl).
+void RunTrsyl(benchmark::State& state, EquationKind kind) {
+  const int n = static_cast<int>(state.range(0));
+  const Problem& problem = GetProblem(kind, n);
+  VerifyTrsyl(kind, n);
+  TrsylWork work(n);
+  Matrix P;
+  int info = 0;
+  for (auto _ : state) {
+    info = SolveTrsyl(kind, problem, &work, &P);
+    benchmark::DoNotOptimize(P.data());
+    benchmark::ClobberMemory();
+  }
+  if (info != 0) {
+    state.SkipWithError(("lapack_trsyl info " + std::to_string(info)).c_str());
+    return;
+  }
+  const Matrix& reference = ReferenceSolution(kind, n);
+  state.counters["relative_residual"] = ContractResidual(kind, problem.A, problem.Q, P);
+  state.counters["diff_vs_sb03md"] = (P - reference).norm() / reference.norm();
+  SetNominalFlops(state, n);
 }
 
 /// dgees/<kind>/n: real Schur form with Schur vectors, the dominant cost of every Schur method.
@@ -388,6 +619,11 @@ const Matrix& ReferenceSolution(EquationKind kind, int n) { return VerifiedSb03m
 
 Matrix MultiplyABt(const Matrix& X, const Matrix& Y) { return Gemm('N', 'T', X, Y); }
 
+void SetNominalFlops(benchmark::State& state, int n) {
+  state.counters["nominal_flops"] =
+      benchmark::Counter(NominalLyapunovFlops(n), benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void RegisterReferenceBenchmarks(const std::vector<int>& sizes) {
   using benchmark::RegisterBenchmark;
   using benchmark::State;
@@ -401,6 +637,12 @@ void RegisterReferenceBenchmarks(const std::vector<int>& sizes) {
               sizes);
     Configure(RegisterBenchmark(("sb03md_fact_f/" + k).c_str(),
                                 [kind](State& s) { RunSb03mdFactored(s, kind); }),
+              sizes);
+    Configure(RegisterBenchmark(("sb03od/" + k).c_str(),
+                                [kind](State& s) { RunSb03od(s, kind); }),
+              sizes);
+    Configure(RegisterBenchmark(("lapack_trsyl/" + k).c_str(),
+                                [kind](State& s) { RunTrsyl(s, kind); }),
               sizes);
     Configure(RegisterBenchmark(("dgees/" + k).c_str(), [kind](State& s) { RunDgees(s, kind); }),
               sizes);

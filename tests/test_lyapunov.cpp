@@ -249,6 +249,37 @@ TEST(LyapunovUniqueness, WidelySpreadEigenvaluesAreSolved) {
   EXPECT_NEAR(P(1, 1), 1.0 / (1 - 0.999 * 0.999), 1e-9);
 }
 
+// Diagonal F / A (decoupled first-order shaping filters) take an O(n^2) elementwise path; it
+// must agree with the closed form and with the general path on a permuted-similar problem.
+TEST(LyapunovStructure, DiagonalMatchesClosedFormAndGeneralPath) {
+  const int n = 40;
+  const Matrix Q = test::RandomPsd(n, 5, 17);
+  for (EquationKind kind : {kC, kD}) {
+    Vector d(n);
+    for (int i = 0; i < n; ++i)
+      d(i) = kind == kC ? -0.05 - 0.3 * i : std::pow(-1.0, i) * (0.95 - 0.02 * i);
+    const Matrix A = d.asDiagonal();
+    Matrix P;
+    const LyapunovSummary s = SolveLyapunov(kind, A, Q, &P);
+    ASSERT_EQ(s.status, SolveStatus::kSuccess);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const long double expected =
+            kind == kC ? -static_cast<long double>(Q(i, j)) / (static_cast<long double>(d(i)) + d(j))
+                       : static_cast<long double>(Q(i, j)) /
+                             (1.0L - static_cast<long double>(d(i)) * d(j));
+        EXPECT_NEAR(P(i, j), static_cast<double>(expected), 4e-16 * std::abs(double(expected)) + 1e-300);
+      }
+    // A dense similar problem (orthogonal change of basis) through the Schur path.
+    const Matrix V = Eigen::HouseholderQR<Matrix>(test::RandomNormal(n, n, 18)).householderQ();
+    Matrix Pd;
+    const Matrix Ad = V * A * V.transpose(), Qd = V * Q * V.transpose();
+    Matrix Qds = 0.5 * (Qd + Qd.transpose());
+    ASSERT_EQ(SolveLyapunov(kind, Ad, Qds, &Pd).status, SolveStatus::kSuccess);
+    EXPECT_LE((V.transpose() * Pd * V - P).norm(), 1e-11 * P.norm());
+  }
+}
+
 TEST(LyapunovUniqueness, ReportsOffendingPairs) {
   // Eigenvalues {-1, 1, -2}: the pair (-1, 1) is singular, the others are not.
   Matrix F = Matrix::Zero(3, 3);

@@ -48,6 +48,16 @@ void SymmetricProductAtB(const Matrix& A, const Matrix& B, Matrix* C) {
 void BartelsStewartSolve(bool continuous, const Matrix& T, const Matrix* U, const Matrix& Q,
                          bool symmetric, Matrix* P) {
   const Eigen::Index n = T.rows();
+  // Diagonal F (decoupled first-order shaping filters, random walks): the operator is diagonal
+  // and P_ij = -Q_ij / (f_i + f_j), resp. Q_ij / (1 - a_i a_j), in O(n^2).
+  if (!U && T.isDiagonal(0.0)) {
+    const Vector d = T.diagonal();
+    P->resize(n, n);
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index i = 0; i < n; ++i)
+        (*P)(i, j) = continuous ? -Q(i, j) / (d(i) + d(j)) : Q(i, j) / (1.0 - d(i) * d(j));
+    return;
+  }
   Matrix C(n, n);
   if (U) {
     // C = -U^T Q U. For symmetric Q: W = Q U, then U^T W = W^T U is symmetric.
