@@ -17,6 +17,7 @@
 
 #include <exception>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <benchmark/benchmark.h>

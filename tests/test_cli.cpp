@@ -22,36 +22,21 @@
 #include "covprop/core/matrix_market.hpp"
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/lyapunov.hpp"
+#include "cli_test_support.hpp"
 #include "test_support.hpp"
 
 namespace covprop {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct RunResult {
-  int code = -1;  // exit status; -signal when killed by a signal
-  std::string out;
-  std::string err;
-};
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Tiny local writer (independent of the library's): array general, 17 significant digits.
-void WriteMatrixFile(const fs::path& path, const Matrix& m) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  ASSERT_NE(f, nullptr) << path;
-  std::fprintf(f, "%%%%MatrixMarket matrix array real general\n%ld %ld\n",
-               static_cast<long>(m.rows()), static_cast<long>(m.cols()));
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i) std::fprintf(f, "%.17g\n", m(i, j));
-  std::fclose(f);
-}
+using test::Contains;
+using test::ExpectOneErrorLine;
+using test::JsonNumber;
+using test::LineCount;
+using test::ReadText;
+using test::RelErr;
+using test::RunResult;
+using test::WriteMatrixFile;
 
 Matrix Scalar(double x) { return Matrix::Constant(1, 1, x); }
 
@@ -74,34 +59,6 @@ Matrix ReferenceSolve(bool continuous, const Matrix& A, const Matrix& Q,
   const Vector q = Eigen::Map<const Vector>(Q.data(), n * n);
   const Vector p = op.fullPivLu().solve(-q);
   return Eigen::Map<const Matrix>(p.data(), n, n);
-}
-
-double RelErr(const Matrix& x, const Matrix& ref) { return (x - ref).norm() / ref.norm(); }
-
-int LineCount(const std::string& text) {
-  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
-}
-
-// A diagnostic is exactly one line, "covprop: ...".
-void ExpectOneErrorLine(const RunResult& r) {
-  EXPECT_EQ(LineCount(r.err), 1) << "stderr: " << r.err;
-  EXPECT_FALSE(r.err.empty() || r.err.back() != '\n') << "stderr: " << r.err;
-  EXPECT_EQ(r.err.rfind("covprop: ", 0), 0u) << "stderr: " << r.err;
-}
-
-bool Contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
-
-// Value of a numeric JSON member written as "key": value (NaN for null or a missing key).
-double JsonNumber(const std::string& json, const std::string& key) {
-  const std::string tag = "\"" + key + "\": ";
-  const size_t at = json.find(tag);
-  if (at == std::string::npos) return std::nan("");
-  const char* begin = json.c_str() + at + tag.size();
-  char* end = nullptr;
-  const double v = std::strtod(begin, &end);
-  return end == begin ? std::nan("") : v;
 }
 
 class CliTest : public ::testing::Test {
@@ -134,42 +91,7 @@ class CliTest : public ::testing::Test {
   }
 
   // Runs covprop with `args`; stdin is /dev/null, stdout and stderr go to files.
-  RunResult Run(const std::vector<std::string>& args) {
-    RunResult r;
-#ifdef COVPROP_CLI_PATH
-    const std::string out_path = PathOf("stdout.txt");
-    const std::string err_path = PathOf("stderr.txt");
-    std::vector<std::string> all = {COVPROP_CLI_PATH};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : all) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      const int in = ::open("/dev/null", O_RDONLY);
-      const int out = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (in < 0 || out < 0 || err < 0) ::_exit(127);
-      ::dup2(in, 0);
-      ::dup2(out, 1);
-      ::dup2(err, 2);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    EXPECT_GT(pid, 0) << "fork failed";
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-    EXPECT_GE(r.code, 0) << "covprop was killed by signal " << -r.code;
-    r.out = ReadText(out_path);
-    r.err = ReadText(err_path);
-    fs::remove(out_path);
-    fs::remove(err_path);
-#else
-    (void)args;
-#endif
-    return r;
-  }
+  RunResult Run(const std::vector<std::string>& args) { return test::RunCovprop(dir_, args); }
 
   // A stable 3 x 3 continuous problem with PSD Q (every method applies).
   void StableContinuous3(Matrix* F, Matrix* Q) {

@@ -9,30 +9,12 @@
 #include <Eigen/Core>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "covprop/core/validation.hpp"
+
 namespace covprop {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::string SizeOf(const Matrix& m) {
-  return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
-}
-
-void RequireFinite(const Matrix& m, const char* name) {
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m(i, j)))
-        throw std::invalid_argument(std::string(name) + " has a non-finite entry at (" +
-                                    std::to_string(i + 1) + ", " + std::to_string(j + 1) + ")");
-}
-
-bool ExactlySymmetric(const Matrix& m) {
-  if (m.rows() != m.cols()) return false;
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = j + 1; i < m.rows(); ++i)
-      if (m(i, j) != m(j, i)) return false;
-  return true;
-}
 
 // In-place average with the transpose (no temporary, no aliasing issue).
 void Symmetrize(Matrix* m) {
@@ -110,14 +92,14 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& G, const Matrix& 
                                 const DiscretizationOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("discretization options: " + why);
-  if (F.rows() != F.cols()) throw std::invalid_argument("F must be square, but it is " + SizeOf(F));
+  if (F.rows() != F.cols()) throw std::invalid_argument("F must be square, but it is " + SizeText(F));
   if (F.rows() == 0) throw std::invalid_argument("F is empty (0 x 0)");
   const Eigen::Index n = F.rows();
   if (G.rows() != n)
-    throw std::invalid_argument("G is " + SizeOf(G) + " but F is " + SizeOf(F) + "; G needs " +
+    throw std::invalid_argument("G is " + SizeText(G) + " but F is " + SizeText(F) + "; G needs " +
                                 std::to_string(n) + " rows");
   if (Qc.rows() != G.cols() || Qc.cols() != G.cols())
-    throw std::invalid_argument("Qc is " + SizeOf(Qc) + " but G is " + SizeOf(G) + "; Qc must be " +
+    throw std::invalid_argument("Qc is " + SizeText(Qc) + " but G is " + SizeText(G) + "; Qc must be " +
                                 std::to_string(G.cols()) + " x " + std::to_string(G.cols()));
   if (!std::isfinite(dt) || !(dt > 0))
     throw std::invalid_argument("dt must be a finite number > 0, got " + Number(dt));
@@ -133,7 +115,7 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& G, const Matrix& 
   result.method = ToString(options.method);
 
   // W = G Qc G^T; a symmetric Qc gives an exactly symmetric W (a BLAS product need not be).
-  const bool symmetric = ExactlySymmetric(Qc);
+  const bool symmetric = IsExactlySymmetric(Qc);
   Matrix W = G * Qc * G.transpose();
   if (symmetric) {
     Symmetrize(&W);
@@ -190,9 +172,9 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& G, const Matrix& 
 
 DiscretizationResult Discretize(const Matrix& F, const Matrix& Qc, double dt,
                                 const DiscretizationOptions& options) {
-  if (F.rows() != F.cols()) throw std::invalid_argument("F must be square, but it is " + SizeOf(F));
+  if (F.rows() != F.cols()) throw std::invalid_argument("F must be square, but it is " + SizeText(F));
   if (Qc.rows() != F.rows() || Qc.cols() != F.cols())
-    throw std::invalid_argument("Qc is " + SizeOf(Qc) + " but F is " + SizeOf(F) +
+    throw std::invalid_argument("Qc is " + SizeText(Qc) + " but F is " + SizeText(F) +
                                 " (without G, Qc must be n x n)");
   return Discretize(F, Matrix::Identity(F.rows(), F.rows()), Qc, dt, options);
 }

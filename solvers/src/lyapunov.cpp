@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "covprop/core/extended_precision.hpp"
+#include "covprop/core/validation.hpp"
 #include "covprop/solvers/internal/bartels_stewart.hpp"
 #include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/hammarling.hpp"
@@ -160,7 +161,7 @@ double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, con
   const double na = A.norm(), np = P.norm(), nq = Q.norm();
   // For a symmetric P the two halves of the continuous operator are transposes of each other,
   // and the discrete A P A^T is symmetric: half of the products suffice.
-  const bool symmetric = P == P.transpose();
+  const bool symmetric = IsExactlySymmetric(P);
   Matrix R = Q;
   double denom;
   if (kind == EquationKind::kContinuous) {
@@ -211,11 +212,6 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
-void CheckFinite(const Matrix& M, const char* what) {
-  if (!M.allFinite())
-    throw std::invalid_argument(std::string(what) + " has non-finite entries");
 }
 
 bool IsUpperTriangular(const Matrix& A) {
@@ -563,7 +559,7 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
     summary.seconds = compute_seconds;
     return analysis_status;
   }
-  const bool symmetric = Q == Q.transpose();
+  const bool symmetric = IsExactlySymmetric(Q);
   summary.symmetric_q = symmetric;
   if (!symmetric) {
     summary.warnings.push_back("Q is not symmetric (relative asymmetry " +
@@ -690,8 +686,8 @@ LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
                                 std::to_string(A.cols()) + ")");
   if (E && (E->rows() != A.rows() || E->cols() != A.cols()))
     throw std::invalid_argument("E must have the size of A");
-  CheckFinite(A, "A");
-  if (E) CheckFinite(*E, "E");
+  RequireFinite(A, "A");
+  if (E) RequireFinite(*E, "E");
   const auto start = Clock::now();
   impl_->n = A.rows();
   impl_->A = A;
@@ -712,7 +708,7 @@ SolveStatus LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
   if (Q.rows() != impl_->n || Q.cols() != impl_->n)
     throw std::invalid_argument("Q must be " + std::to_string(impl_->n) + " x " +
                                 std::to_string(impl_->n));
-  CheckFinite(Q, "Q");
+  RequireFinite(Q, "Q");
   return impl_->Solve(Q, P, impl_->options.method);
 }
 
@@ -720,7 +716,7 @@ SolveStatus LyapunovSolver::solveFactor(const Matrix& B, Matrix* L) {
   if (!impl_->computed) throw std::logic_error("LyapunovSolver::solveFactor before compute");
   if (B.rows() != impl_->n)
     throw std::invalid_argument("B must have " + std::to_string(impl_->n) + " rows");
-  CheckFinite(B, "B");
+  RequireFinite(B, "B");
   return impl_->SolveFactor(B, L);
 }
 

@@ -4,29 +4,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "covprop/core/validation.hpp"
+
 namespace covprop {
-namespace {
-
-std::string SizeOf(const Matrix& m) {
-  return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
-}
-
-void RequireFinite(const Matrix& m, const char* name) {
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m(i, j)))
-        throw std::invalid_argument(std::string(name) + " has a non-finite entry at (" +
-                                    std::to_string(i + 1) + ", " + std::to_string(j + 1) + ")");
-}
-
-bool ExactlySymmetric(const Matrix& m) {
-  for (Eigen::Index j = 0; j < m.cols(); ++j)
-    for (Eigen::Index i = j + 1; i < m.rows(); ++i)
-      if (m(i, j) != m(j, i)) return false;
-  return true;
-}
-
-}  // namespace
 
 const char* ToString(PropagationStatus status) {
   switch (status) {
@@ -41,19 +21,19 @@ const char* ToString(PropagationStatus status) {
 PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps) {
   if (!P) throw std::invalid_argument("Propagate: P must not be null");
   if (Phi.rows() != Phi.cols())
-    throw std::invalid_argument("Phi must be square, but it is " + SizeOf(Phi));
+    throw std::invalid_argument("Phi must be square, but it is " + SizeText(Phi));
   if (Phi.rows() == 0) throw std::invalid_argument("Phi is empty (0 x 0)");
   if (Qd.rows() != Phi.rows() || Qd.cols() != Phi.cols())
-    throw std::invalid_argument("Qd is " + SizeOf(Qd) + " but Phi is " + SizeOf(Phi));
+    throw std::invalid_argument("Qd is " + SizeText(Qd) + " but Phi is " + SizeText(Phi));
   if (P->rows() != Phi.rows() || P->cols() != Phi.cols())
-    throw std::invalid_argument("P0 is " + SizeOf(*P) + " but Phi is " + SizeOf(Phi));
+    throw std::invalid_argument("P0 is " + SizeText(*P) + " but Phi is " + SizeText(Phi));
   if (steps < 0) throw std::invalid_argument("steps must be >= 0, got " + std::to_string(steps));
   RequireFinite(Phi, "Phi");
   RequireFinite(Qd, "Qd");
   RequireFinite(*P, "P0");
 
   PropagationSummary summary;
-  summary.symmetric = ExactlySymmetric(Qd) && ExactlySymmetric(*P);
+  summary.symmetric = IsExactlySymmetric(Qd) && IsExactlySymmetric(*P);
   if (!summary.symmetric)
     summary.warnings.push_back("P0 or Qd is not symmetric: the recursion is applied as given and "
                                "P is not symmetric");
