@@ -90,6 +90,18 @@ std::string Sci(double value) {
 
 }  // namespace
 
+/// Set-up check of a baseline: LAPACK/SLICOT success and a contract residual that proves the
+/// mapping onto its convention; otherwise the run aborts (no comparison from a wrong solution).
+void CheckBaseline(const std::string& name, EquationKind kind, int n, int info, double residual,
+                   const std::string& wrong) {
+  const std::string what = " the " + KindName(kind) + " problem n=" + std::to_string(n);
+  if (info != 0) Fail(name + " failed on" + what + " (info " + std::to_string(info) + ")");
+  if (!(residual <= kResidualSanityLimit)) {
+    Fail(name + " solution of" + what + " has relative residual " + Sci(residual) +
+         " (limit 1e-10): " + wrong + "; no comparison made");
+  }
+}
+
 /// C = op(X) op(Y) with dgemm (square n x n).
 Matrix Gemm(char trans_x, char trans_y, const Matrix& X, const Matrix& Y) {
   const int n = static_cast<int>(X.rows());
@@ -253,19 +265,13 @@ const Sb03mdReference& VerifiedSb03md(EquationKind kind, int n) {
   work.a = problem.A;
   work.c = -problem.Q;
   const Sb03mdOutcome out = CallSb03md(kind, 'X', 'N', n, &work);
-  if (out.info != 0) {
-    Fail("SB03MD failed on the " + KindName(kind) + " problem n=" + std::to_string(n) +
-         " (info " + std::to_string(out.info) + ")");
-  }
+  CheckBaseline("SB03MD", kind, n, out.info, 0.0, "");
   auto ref = std::make_unique<Sb03mdReference>();
   ref->P = work.c / out.scale;
   ref->scale = out.scale;
   ref->relative_residual = ContractResidual(kind, problem.A, problem.Q, ref->P);
-  if (!(ref->relative_residual <= kResidualSanityLimit)) {
-    Fail("SB03MD solution of the " + KindName(kind) + " problem n=" + std::to_string(n) +
-         " has relative residual " + Sci(ref->relative_residual) +
-         " (limit 1e-10): the mapping onto SB03MD's convention is wrong; no comparison made");
-  }
+  CheckBaseline("SB03MD", kind, n, 0, ref->relative_residual,
+                "the mapping onto SB03MD's convention is wrong");
   ref->schur = work.a;
   ref->vectors = work.u;
   slot = std::move(ref);
@@ -377,17 +383,10 @@ void VerifySb03od(EquationKind kind, int n) {
   work.b = problem.B;
   double scale = 1.0;
   const int info = CallSb03od(kind, n, &work, &scale);
-  if (info != 0) {
-    Fail("SB03OD failed on the " + KindName(kind) + " problem n=" + std::to_string(n) +
-         " (info " + std::to_string(info) + ")");
-  }
-  const double residual =
-      ContractResidual(kind, problem.A, problem.Q, Sb03odSolution(work, scale));
-  if (!(residual <= kResidualSanityLimit)) {
-    Fail("SB03OD solution of the " + KindName(kind) + " problem n=" + std::to_string(n) +
-         " has relative residual " + Sci(residual) +
-         " (limit 1e-10): the mapping onto SB03OD's convention is wrong; no comparison made");
-  }
+  CheckBaseline("SB03OD", kind, n, info, 0.0, "");
+  CheckBaseline("SB03OD", kind, n, 0,
+                ContractResidual(kind, problem.A, problem.Q, Sb03odSolution(work, scale)),
+                "the mapping onto SB03OD's convention is wrong");
   ok = true;
 }
 
@@ -493,16 +492,9 @@ void VerifyTrsyl(EquationKind kind, int n) {
   TrsylWork work(n);
   Matrix P;
   const int info = SolveTrsyl(kind, problem, &work, &P);
-  if (info != 0) {
-    Fail("lapack_trsyl failed on the " + KindName(kind) + " problem n=" + std::to_string(n) +
-         " (info " + std::to_string(info) + ")");
-  }
-  const double residual = ContractResidual(kind, problem.A, problem.Q, P);
-  if (!(residual <= kResidualSanityLimit)) {
-    Fail("lapack_trsyl solution of the " + KindName(kind) + " problem n=" + std::to_string(n) +
-         " has relative residual " + Sci(residual) +
-         " (limit 1e-10): the dgees/dtrsyl route is wrong; no comparison made");
-  }
+  CheckBaseline("lapack_trsyl", kind, n, info, 0.0, "");
+  CheckBaseline("lapack_trsyl", kind, n, 0, ContractResidual(kind, problem.A, problem.Q, P),
+                "the dgees/dtrsyl route is wrong");
   ok = true;
 }
 

@@ -112,14 +112,8 @@ int RunDiscretize(const DiscretizeArgs& args) {
                  " (without --g, Qc must be n x n)");
   }
 
-  DiscretizationResult result;
-  try {
-    result = has_g ? Discretize(F, G, Qc, dt, options) : Discretize(F, Qc, dt, options);
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::invalid_argument& e) {
-    FailBadInput(e.what());
-  }
+  const DiscretizationResult result = CallRejectingBadInput(
+      [&] { return has_g ? Discretize(F, G, Qc, dt, options) : Discretize(F, Qc, dt, options); });
   const int n = static_cast<int>(F.rows());
   for (const std::string& w : result.warnings) PrintWarning(w);
   if (result.status != DiscretizationStatus::kSuccess) {

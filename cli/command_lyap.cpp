@@ -155,22 +155,16 @@ int RunLyap(const LyapArgs& args) {
 
   LyapunovSolver solver(kind, options);
   Matrix result;
-  SolveStatus status;
-  try {
+  const SolveStatus status = CallRejectingBadInput([&] {
     if (generalized) {
       solver.compute(A, E);
     } else {
       solver.compute(A);
     }
-    status = solver.info();
-    if (status == SolveStatus::kSuccess)
-      status = factor ? solver.solveFactor(rhs, &result) : solver.solve(rhs, &result);
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::invalid_argument& e) {
-    // The library's documented reaction to input it rejects (sizes, non-finite, options).
-    FailBadInput(e.what());
-  }
+    const SolveStatus analyzed = solver.info();
+    if (analyzed != SolveStatus::kSuccess) return analyzed;
+    return factor ? solver.solveFactor(rhs, &result) : solver.solve(rhs, &result);
+  });
   LyapunovSummary summary = solver.summary();
   summary.status = status;
   const int n = static_cast<int>(A.rows());

@@ -83,14 +83,8 @@ int RunPropagate(const PropagateArgs& args) {
   if (P.rows() != Phi.rows() || P.cols() != Phi.cols())
     FailBadInput(args.p0_path + ": P0 is " + SizeText(P) + " but " + phi_size);
 
-  PropagationSummary summary;
-  try {
-    summary = Propagate(Phi, Qd, &P, steps);
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::invalid_argument& e) {
-    FailBadInput(e.what());
-  }
+  const PropagationSummary summary =
+      CallRejectingBadInput([&] { return Propagate(Phi, Qd, &P, steps); });
   const int n = static_cast<int>(Phi.rows());
   for (const std::string& w : summary.warnings) PrintWarning(w);
   if (summary.status != PropagationStatus::kSuccess) {

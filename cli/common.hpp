@@ -42,6 +42,17 @@ class CliError : public std::runtime_error {
 /// Shorthand for a bad-input error (exit 2).
 [[noreturn]] void FailBadInput(const std::string& message);
 
+/// Runs a library call; the std::invalid_argument with which the library rejects input (sizes,
+/// non-finite entries, options) becomes exit 2 with its message. Everything else propagates.
+template <typename Call>
+auto CallRejectingBadInput(Call&& call) -> decltype(call()) {
+  try {
+    return call();
+  } catch (const std::invalid_argument& e) {
+    FailBadInput(e.what());
+  }
+}
+
 /// Collapses a message to one line (newlines and tabs become spaces, trailing blanks dropped),
 /// so every diagnostic is exactly one line on stderr.
 std::string OneLine(const std::string& text);

@@ -115,4 +115,40 @@ inline RunResult RunCovprop(const fs::path& dir, const std::vector<std::string>&
   return r;
 }
 
+// Fixture of the command tests: a fresh directory per test for inputs, outputs and captures;
+// skips the test when the tool is not built (COVPROP_BUILD_CLI=OFF).
+class CliFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+#ifndef COVPROP_CLI_PATH
+    GTEST_SKIP() << "covprop command-line tool not built (COVPROP_BUILD_CLI=OFF)";
+#else
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("covprop_cli_" + std::to_string(::getpid()) + "_" +
+                                        info->test_suite_name() + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+#endif
+  }
+  void TearDown() override {
+    std::error_code ec;
+    if (!dir_.empty()) fs::remove_all(dir_, ec);
+  }
+
+  std::string PathOf(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Write(const std::string& name, const Matrix& m) {
+    WriteMatrixFile(dir_ / name, m);
+    return PathOf(name);
+  }
+  std::string WriteText(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name, std::ios::binary) << text;
+    return PathOf(name);
+  }
+  bool Exists(const std::string& path) const { return fs::exists(path); }
+  // Runs covprop with `args`; stdin is /dev/null, stdout and stderr go to files.
+  RunResult Run(const std::vector<std::string>& args) { return RunCovprop(dir_, args); }
+
+  fs::path dir_;
+};
+
 }  // namespace covprop::test

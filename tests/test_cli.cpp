@@ -61,45 +61,13 @@ Matrix ReferenceSolve(bool continuous, const Matrix& A, const Matrix& Q,
   return Eigen::Map<const Matrix>(p.data(), n, n);
 }
 
-class CliTest : public ::testing::Test {
+class CliTest : public test::CliFixture {
  protected:
-  void SetUp() override {
-#ifndef COVPROP_CLI_PATH
-    GTEST_SKIP() << "covprop command-line tool not built (COVPROP_BUILD_CLI=OFF)";
-#else
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("covprop_cli_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-#endif
-  }
-  void TearDown() override {
-    std::error_code ec;
-    if (!dir_.empty()) fs::remove_all(dir_, ec);
-  }
-
-  std::string PathOf(const std::string& name) const { return (dir_ / name).string(); }
-
-  std::string Write(const std::string& name, const Matrix& m) {
-    WriteMatrixFile(dir_ / name, m);
-    return PathOf(name);
-  }
-  std::string WriteText(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name, std::ios::binary) << text;
-    return PathOf(name);
-  }
-
-  // Runs covprop with `args`; stdin is /dev/null, stdout and stderr go to files.
-  RunResult Run(const std::vector<std::string>& args) { return test::RunCovprop(dir_, args); }
-
   // A stable 3 x 3 continuous problem with PSD Q (every method applies).
   void StableContinuous3(Matrix* F, Matrix* Q) {
     *F = test::RandomStableContinuous(3, 11);
     *Q = test::RandomPsd(3, 3, 12);
   }
-
-  fs::path dir_;
 };
 
 // ---------------------------------------------------------------- solved cases (exit 0)

@@ -38,17 +38,11 @@ using test::RelErr;
 using test::RunResult;
 using test::WriteMatrixFile;
 
-class CliDiscretizeTest : public ::testing::Test {
+class CliDiscretizeTest : public test::CliFixture {
  protected:
   void SetUp() override {
-#ifndef COVPROP_CLI_PATH
-    GTEST_SKIP() << "covprop command-line tool not built (COVPROP_BUILD_CLI=OFF)";
-#else
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("covprop_cli_disc_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    CliFixture::SetUp();
+    if (IsSkipped()) return;
     Matrix F(2, 2), Qc = Matrix::Zero(2, 2);
     F << 0, 1, 0, 0;  // double integrator, Table 4.5 row 3
     Qc(1, 1) = 0.5;
@@ -56,26 +50,7 @@ class CliDiscretizeTest : public ::testing::Test {
     qc_ = Write("Qc.mtx", Qc);
     phi_ = PathOf("Phi.mtx");
     qd_ = PathOf("Qd.mtx");
-#endif
   }
-  void TearDown() override {
-    std::error_code ec;
-    if (!dir_.empty()) fs::remove_all(dir_, ec);
-  }
-
-  std::string PathOf(const std::string& name) const { return (dir_ / name).string(); }
-  std::string Write(const std::string& name, const Matrix& m) {
-    WriteMatrixFile(dir_ / name, m);
-    return PathOf(name);
-  }
-  std::string WriteText(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name, std::ios::binary) << text;
-    return PathOf(name);
-  }
-  bool Exists(const std::string& path) const { return fs::exists(path); }
-
-  // Runs covprop with `args`; stdin is /dev/null, stdout and stderr go to files.
-  RunResult Run(const std::vector<std::string>& args) { return test::RunCovprop(dir_, args); }
 
   // A bad-input run: exit 2, one line naming `part`, and no result file written.
   void ExpectBadInput(const std::vector<std::string>& args, const std::string& part) {
@@ -90,7 +65,6 @@ class CliDiscretizeTest : public ::testing::Test {
     return {"discretize", f_, qc_, "--dt", dt, "--phi", phi_, "--qd", qd_};
   }
 
-  fs::path dir_;
   std::string f_, qc_, phi_, qd_;
 };
 
