@@ -20,6 +20,14 @@ endif()
 option(COVPROP_BUILD_TESTS "Build the GoogleTest suite" ${_covprop_top})
 option(COVPROP_BUILD_BENCHMARKS "Build the Google Benchmark suite" ${_covprop_top})
 option(COVPROP_BUILD_CLI "Build the covprop command-line tool" ON)
+option(COVPROP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+set(COVPROP_SANITIZE "" CACHE STRING
+    "Sanitizers for every target, e.g. address,undefined (empty: none)")
+if(COVPROP_SANITIZE)
+  add_compile_options(-fsanitize=${COVPROP_SANITIZE} -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${COVPROP_SANITIZE})
+endif()
 
 include(GNUInstallDirs)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
@@ -30,6 +38,7 @@ find_package(BLAS REQUIRED)
 find_package(LAPACK REQUIRED)
 find_package(TBB REQUIRED)
 find_package(SuiteSparse REQUIRED COMPONENTS CHOLMOD UMFPACK BTF AMD)
+find_package(yaml-cpp REQUIRED)  # model files (core/src/models/model_file.cpp)
 
 # The one library consumers link: covprop::covprop. core/ and solvers/ add their sources to it.
 add_library(covprop)
@@ -39,7 +48,7 @@ target_compile_features(covprop PUBLIC cxx_std_20)
 target_link_libraries(covprop
   PUBLIC Eigen3::Eigen BLAS::BLAS  # BLAS public: see EIGEN_USE_BLAS below
   PRIVATE LAPACK::LAPACK TBB::tbb SuiteSparse::CHOLMOD SuiteSparse::UMFPACK
-          SuiteSparse::BTF SuiteSparse::AMD)
+          SuiteSparse::BTF SuiteSparse::AMD yaml-cpp)
 # Eigen forwards large products to OpenBLAS dgemm. PUBLIC on purpose: Eigen's product kernels
 # are inline templates, and a consumer compiled without the macro would otherwise have its
 # (slower, non-BLAS) instantiations picked by the linker for the library's code too (ODR).
@@ -57,6 +66,9 @@ if(COVPROP_BUILD_TESTS)
 endif()
 if(COVPROP_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+if(COVPROP_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 include(cmake/CovpropInstall.cmake)

@@ -10,7 +10,9 @@ if(NOT SLICOT_LIBRARY)
     "or configure with -DCOVPROP_BUILD_BENCHMARKS=OFF")
 endif()
 
-add_executable(covprop-bench lyapunov_bench.cpp reference_bench.cpp dynamics_bench.cpp)
+# Every *_bench.cpp joins the one benchmark binary (globbed).
+file(GLOB COVPROP_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+add_executable(covprop-bench ${COVPROP_BENCH_SOURCES})
 target_link_libraries(covprop-bench PRIVATE
   covprop::covprop benchmark::benchmark ${SLICOT_LIBRARY} LAPACK::LAPACK BLAS::BLAS)
 target_compile_options(covprop-bench PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

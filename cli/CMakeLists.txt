@@ -1,13 +1,9 @@
 # The covprop command-line tool: build/bin/covprop. One translation unit per command.
 find_package(CLI11 CONFIG REQUIRED)
 
-add_executable(covprop_cli
-  main.cpp
-  common.cpp
-  command_lyap.cpp
-  command_show.cpp
-  command_discretize.cpp command_propagate.cpp
-)
+# main.cpp, common.cpp and one command_<name>.cpp per command (globbed).
+file(GLOB COVPROP_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/command_*.cpp)
+add_executable(covprop_cli main.cpp common.cpp ${COVPROP_CLI_COMMANDS})
 set_target_properties(covprop_cli PROPERTIES OUTPUT_NAME covprop)
 target_link_libraries(covprop_cli PRIVATE covprop::covprop CLI11::CLI11)
 target_compile_definitions(covprop_cli PRIVATE COVPROP_VERSION="${PROJECT_VERSION}")

@@ -22,5 +22,15 @@ CommandAction SetupShow(CLI::App* command);
 CommandAction SetupDiscretize(CLI::App* command);
 /// `covprop propagate PHI.mtx QD.mtx P0.mtx --steps N`: P <- Phi P Phi' + Q_d, N times.
 CommandAction SetupPropagate(CLI::App* command);
+/// `covprop model export|show MODEL.yaml`: a YAML model's matrices, states and sparsity.
+CommandAction SetupModel(CLI::App* command);
+/// `covprop steady MODEL.yaml`: steady-state covariance of a model (or of its stable part).
+CommandAction SetupSteady(CLI::App* command);
+/// `covprop psd MODEL.yaml [--output NAME]`: PSD and autocorrelation of a model output.
+CommandAction SetupPsd(CLI::App* command);
+/// `covprop analyze MODEL.yaml --duration T`: sigma growth over time and the error budget.
+CommandAction SetupAnalyze(CLI::App* command);
+/// `covprop simulate MODEL.yaml --runs N --duration T`: Monte Carlo check of the covariance.
+CommandAction SetupSimulate(CLI::App* command);
 
 }  // namespace covprop::cli

@@ -41,6 +41,15 @@ const CommandEntry kCommands[] = {
     {"discretize", "Discretize dx/dt = F x + G w: Phi = exp(F dt) and Qd (Van Loan).",
      &SetupDiscretize},
     {"propagate", "Propagate P <- Phi P Phi' + Qd for N steps from P0.", &SetupPropagate},
+    {"model", "Inspect a YAML model file or export its matrices (F, G, Qc, Phi, Qd, H, R).",
+     &SetupModel},
+    {"steady", "Steady-state covariance of a YAML model (sigma per state, correlations).",
+     &SetupSteady},
+    {"psd", "Power spectral density and autocorrelation of a model output.", &SetupPsd},
+    {"analyze", "Covariance analysis over time: sigma growth per state and the error budget.",
+     &SetupAnalyze},
+    {"simulate", "Monte Carlo simulation of a model against its propagated covariance.",
+     &SetupSimulate},
 };
 
 // The deepest subcommand that was named on the command line, for the "see --help" hint.

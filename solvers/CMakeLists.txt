@@ -1,13 +1,6 @@
-target_sources(covprop PRIVATE
-  src/lyapunov.cpp
-  src/schur.cpp
-  src/triangular.cpp
-  src/bartels_stewart.cpp
-  src/hammarling.cpp
-  src/iterative.cpp
-  src/condition.cpp
-  src/discretization.cpp src/propagation.cpp
-)
+# Library sources of solvers/: every src/*.cpp (globbed).
+file(GLOB COVPROP_SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+target_sources(covprop PRIVATE ${COVPROP_SOLVER_SOURCES})
 target_include_directories(covprop PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

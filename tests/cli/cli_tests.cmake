@@ -1,11 +1,11 @@
-# Command tests: tests/test_cli.cpp runs the built covprop binary. Without the command-line
-# tool (COVPROP_BUILD_CLI=OFF) the test executable still builds and skips its tests.
-if(TARGET covprop_test_cli AND TARGET covprop_cli)
-  target_compile_definitions(covprop_test_cli PRIVATE
-    COVPROP_CLI_PATH="$<TARGET_FILE:covprop_cli>")
-  add_dependencies(covprop_test_cli covprop_cli)
-endif()
-if(TARGET covprop_test_cli_discretize AND TARGET covprop_cli)
-  target_compile_definitions(covprop_test_cli_discretize PRIVATE COVPROP_CLI_PATH="$<TARGET_FILE:covprop_cli>")
-  add_dependencies(covprop_test_cli_discretize covprop_cli)
-endif()
+# Command tests: every tests/test_cli*.cpp runs the built covprop binary, whose path it gets as
+# COVPROP_CLI_PATH. Without the command-line tool (COVPROP_BUILD_CLI=OFF) those executables
+# still build and skip their tests.
+foreach(src IN LISTS COVPROP_UNIT_TESTS)
+  get_filename_component(name ${src} NAME_WE)
+  if(name MATCHES "^test_cli" AND TARGET covprop_${name} AND TARGET covprop_cli)
+    target_compile_definitions(covprop_${name} PRIVATE
+      COVPROP_CLI_PATH="$<TARGET_FILE:covprop_cli>")
+    add_dependencies(covprop_${name} covprop_cli)
+  endif()
+endforeach()

@@ -1,0 +1,16 @@
+/// \file
+/// `covprop model`: placeholder until its issue lands (see commands.hpp).
+
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "common.hpp"
+
+namespace covprop::cli {
+
+CommandAction SetupModel(CLI::App* command) {
+  command->allow_extras();
+  return [] () -> int { throw CliError(kExitFailure, "'model' is not available in this build yet"); };
+}
+
+}  // namespace covprop::cli

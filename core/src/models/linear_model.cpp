@@ -1,0 +1,99 @@
+#include "covprop/models/linear_model.hpp"
+
+#include <set>
+#include <stdexcept>
+
+#include "covprop/core/validation.hpp"
+
+namespace covprop {
+namespace {
+
+void RequireSymmetricNonnegativeDiagonal(const Matrix& m, const char* name) {
+  if (!IsExactlySymmetric(m)) throw std::invalid_argument(std::string(name) + " is not symmetric");
+  for (Eigen::Index i = 0; i < m.rows(); ++i)
+    if (m(i, i) < 0.0)
+      throw std::invalid_argument(std::string(name) + " has a negative diagonal entry at (" +
+                                  std::to_string(i + 1) + ", " + std::to_string(i + 1) + ")");
+}
+
+void RequireUnique(const std::vector<std::string>& names, const char* what) {
+  std::set<std::string> seen;
+  for (const std::string& n : names)
+    if (!seen.insert(n).second)
+      throw std::invalid_argument(std::string(what) + " '" + n + "' is named twice");
+}
+
+std::string Prefixed(const std::string& prefix, const std::string& name) {
+  return prefix.empty() ? name : prefix + "." + name;
+}
+
+}  // namespace
+
+void LinearModel::Validate() const {
+  const Eigen::Index n = states.size();
+  if (F.rows() != n || F.cols() != n)
+    throw std::invalid_argument("F is " + SizeText(F) + ", the model has " + std::to_string(n) +
+                                " states");
+  if (G.rows() != n)
+    throw std::invalid_argument("G is " + SizeText(G) + ", needs " + std::to_string(n) + " rows");
+  const Eigen::Index m = G.cols();
+  if (Qc.rows() != m || Qc.cols() != m)
+    throw std::invalid_argument("Qc is " + SizeText(Qc) + ", G has " + std::to_string(m) +
+                                " noise columns");
+  if (static_cast<Eigen::Index>(noise_names.size()) != m)
+    throw std::invalid_argument(std::to_string(noise_names.size()) + " noise names for " +
+                                std::to_string(m) + " noises");
+  if (H.cols() != n && H.rows() != 0)
+    throw std::invalid_argument("H is " + SizeText(H) + ", needs " + std::to_string(n) +
+                                " columns");
+  const Eigen::Index p = H.rows();
+  if (R.rows() != p || R.cols() != p)
+    throw std::invalid_argument("R is " + SizeText(R) + ", H has " + std::to_string(p) +
+                                " outputs");
+  if (static_cast<Eigen::Index>(output_names.size()) != p)
+    throw std::invalid_argument(std::to_string(output_names.size()) + " output names for " +
+                                std::to_string(p) + " outputs");
+  RequireFinite(F, "F");
+  RequireFinite(G, "G");
+  RequireFinite(Qc, "Qc");
+  RequireFinite(H, "H");
+  RequireFinite(R, "R");
+  RequireSymmetricNonnegativeDiagonal(Qc, "Qc");
+  RequireSymmetricNonnegativeDiagonal(R, "R");
+  RequireUnique(noise_names, "noise");
+  RequireUnique(output_names, "output");
+}
+
+LinearModel Stack(const LinearModel& a, const LinearModel& b, const std::string& prefix) {
+  a.Validate();
+  b.Validate();
+  LinearModel out;
+  out.states = a.states;
+  out.states.Append(b.states, prefix);
+  const Eigen::Index na = a.num_states(), nb = b.num_states();
+  const Eigen::Index ma = a.num_noises(), mb = b.num_noises();
+  const Eigen::Index pa = a.num_outputs(), pb = b.num_outputs();
+  out.F = Matrix::Zero(na + nb, na + nb);
+  out.F.topLeftCorner(na, na) = a.F;
+  out.F.bottomRightCorner(nb, nb) = b.F;
+  out.G = Matrix::Zero(na + nb, ma + mb);
+  out.G.topLeftCorner(na, ma) = a.G;
+  out.G.bottomRightCorner(nb, mb) = b.G;
+  out.Qc = Matrix::Zero(ma + mb, ma + mb);
+  out.Qc.topLeftCorner(ma, ma) = a.Qc;
+  out.Qc.bottomRightCorner(mb, mb) = b.Qc;
+  out.H = Matrix::Zero(pa + pb, na + nb);
+  if (pa) out.H.topLeftCorner(pa, na) = a.H;
+  if (pb) out.H.bottomRightCorner(pb, nb) = b.H;
+  out.R = Matrix::Zero(pa + pb, pa + pb);
+  out.R.topLeftCorner(pa, pa) = a.R;
+  out.R.bottomRightCorner(pb, pb) = b.R;
+  out.noise_names = a.noise_names;
+  for (const std::string& n : b.noise_names) out.noise_names.push_back(Prefixed(prefix, n));
+  out.output_names = a.output_names;
+  for (const std::string& n : b.output_names) out.output_names.push_back(Prefixed(prefix, n));
+  out.Validate();
+  return out;
+}
+
+}  // namespace covprop
