@@ -14,6 +14,7 @@
 /// Propagation counters: flops = 4 n^3 per step (two n x n products; the addition is O(n^2)) as
 /// a rate (flop/s), relative_diff (||P_covprop - P_dense||_F / ||P_dense||_F after the same
 /// number of steps from P0 = I, computed in set-up) and symmetric (the library's flag).
+/// The structured (INS-like) block-sparse cases are in propagation_bench.cpp.
 
 #include <exception>
 #include <string>
@@ -143,6 +144,9 @@ void RunPropagateDense(benchmark::State& state) {
 
 }  // namespace
 
+// propagation_bench.cpp: block-sparse kernel against dense Eigen on INS-like models.
+void RegisterPropagationBenchmarks(const std::vector<int>& sizes);
+
 void RegisterDynamicsBenchmarks(int max_n) {
   std::vector<int> sizes;
   for (int n : kDynamicsSizes) {
@@ -151,6 +155,7 @@ void RegisterDynamicsBenchmarks(int max_n) {
   Configure(benchmark::RegisterBenchmark("discretize/van-loan", RunDiscretize), sizes);
   Configure(benchmark::RegisterBenchmark("propagate/covprop", RunPropagateCovprop), sizes);
   Configure(benchmark::RegisterBenchmark("propagate/dense_eigen", RunPropagateDense), sizes);
+  RegisterPropagationBenchmarks(sizes);
 }
 
 }  // namespace covprop::bench

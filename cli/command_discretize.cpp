@@ -30,6 +30,7 @@ struct DiscretizeArgs {
   std::string phi_path;
   std::string qd_path;
   std::string method = "auto";
+  std::string order_text;
   bool json = false;
 };
 
@@ -66,7 +67,14 @@ std::string SummaryJson(const DiscretizationResult& r, const DiscretizeArgs& arg
       .Add("seconds", r.seconds)
       .Add("iterations", 0)
       .Add("squarings", r.squarings)
-      .Add("dt", dt)
+      .Add("blocks", r.blocks)
+      .Add("exponentials", r.exponentials);
+  if (std::isnan(r.phi_error)) {
+    json.AddNull("phi_error").AddNull("qd_error");
+  } else {
+    json.Add("phi_error", r.phi_error).Add("qd_error", r.qd_error);
+  }
+  json.Add("dt", dt)
       .Add("warnings", r.warnings)
       .Add("phi", args.phi_path)
       .Add("qd", args.qd_path);
@@ -78,6 +86,15 @@ int RunDiscretize(const DiscretizeArgs& args) {
   if (!FromString(args.method, &options.method))
     FailBadInput("--method: unknown method '" + args.method + "' (expected one of: " +
                  JoinNames(DiscretizationMethodNames()) + ")");
+  if (!args.order_text.empty()) {
+    if (options.method != DiscretizationOptions::Method::kTaylor)
+      FailBadInput("--order applies to --method taylor only");
+    const std::string& t = args.order_text;
+    if (t.empty() || t.size() > 2 || t.find_first_not_of("0123456789") != std::string::npos ||
+        std::stoi(t) < 1 || std::stoi(t) > 30)
+      FailBadInput("--order: '" + t + "' is not a whole number from 1 to 30");
+    options.taylor_order = std::stoi(t);
+  }
   const double dt = ParseStep(args.dt_text);
   CheckOutputPath(args.phi_path, "--phi");
   CheckOutputPath(args.qd_path, "--qd");
@@ -157,8 +174,11 @@ CommandAction SetupDiscretize(CLI::App* cmd) {
       ->required()
       ->check(NonEmptyFileName);
   cmd->add_option("--method", args->method,
-                  "van-loan (exact to rounding; auto = van-loan, the default) or taylor1 "
-                  "(first order: Phi = I + F dt, Qd = G Qc G' dt)");
+                  "auto (the default: structured for n >= 16, else van-loan), van-loan (exact "
+                  "to rounding), structured (Van Loan per independent block and per "
+                  "sensor-to-navigation subsystem; same result), taylor (series of order "
+                  "--order, eq. 4.132) or taylor1 (first order: Phi = I + F dt, Qd = G Qc G' dt)");
+  cmd->add_option("--order", args->order_text, "order of --method taylor (1 to 30, default 4)");
   cmd->add_flag("--json", args->json, "print a JSON summary on standard output");
   cmd->footer("Exit status: 0 done (warnings on stderr), 1 failure (overflow), 2 bad input.");
   return [args]() { return RunDiscretize(*args); };

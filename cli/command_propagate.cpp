@@ -1,5 +1,8 @@
 /// \file
 /// `covprop propagate`: N steps of P <- Phi P Phi' + Qd from P0 (docs/discretization.md).
+/// The block structure of Phi is detected from its sparsity pattern (DetectPartition) and the
+/// block-sparse kernel runs when it saves work (docs/propagation.md); the output is the dense P
+/// either way, as CONTRACTS.md fixes it.
 
 #include <charconv>
 #include <limits>
@@ -9,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -42,6 +46,15 @@ long long ParseSteps(const std::string& text) {
   return v;
 }
 
+std::string BlockSizesJson(const std::vector<Eigen::Index>& sizes) {
+  std::string out = "[";
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    if (i) out += ", ";
+    out += std::to_string(sizes[i]);
+  }
+  return out + "]";
+}
+
 std::string SummaryJson(const PropagationSummary& s, const PropagateArgs& args, int n,
                         long long requested) {
   JsonObject json;
@@ -49,6 +62,8 @@ std::string SummaryJson(const PropagationSummary& s, const PropagateArgs& args, 
       .Add("n", n)
       .Add("kind", "propagate")
       .Add("method", "recursion")
+      .Add("kernel", s.method)
+      .AddRaw("block_sizes", BlockSizesJson(s.block_sizes))
       .Add("status", ToString(s.status))
       .Add("message", s.message)
       .Add("relative_residual", s.relative_asymmetry)
@@ -84,7 +99,7 @@ int RunPropagate(const PropagateArgs& args) {
     FailBadInput(args.p0_path + ": P0 is " + SizeText(P) + " but " + phi_size);
 
   const PropagationSummary summary =
-      CallRejectingBadInput([&] { return Propagate(Phi, Qd, &P, steps); });
+      CallRejectingBadInput([&] { return Propagate(Phi, Qd, &P, steps, PropagationOptions{}); });
   const int n = static_cast<int>(Phi.rows());
   for (const std::string& w : summary.warnings) PrintWarning(w);
   if (summary.status != PropagationStatus::kSuccess) {

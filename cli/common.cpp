@@ -7,12 +7,18 @@
 #include <new>
 #include <system_error>
 
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/error.hpp"
 #include "covprop/core/matrix_market.hpp"
 
 namespace covprop::cli {
 
 void FailBadInput(const std::string& message) { throw CliError(kExitBadInput, message); }
+
+void ThrowIfInterrupted() {
+  if (CancellationRequested())
+    throw CliError(kExitInterrupted, "interrupted: stopped before writing any result");
+}
 
 std::string OneLine(const std::string& text) {
   std::string out;
@@ -93,6 +99,7 @@ void CheckOutputPath(const std::string& path, const std::string& option_name) {
 
 void WriteMatrixOrStdout(const std::string& path, const Matrix& m) {
   // Write failures are not bad input (the path was checked beforehand): exit status 1.
+  ThrowIfInterrupted();
   if (path.empty()) {
     bool ok = true;
     try {

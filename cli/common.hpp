@@ -23,7 +23,13 @@ enum ExitCode : int {
   kExitFailure = 1,           ///< anything else: solver failure, internal error, out of memory
   kExitBadInput = 2,          ///< unreadable/malformed file, non-finite entry, mismatch, bad option
   kExitNoUniqueSolution = 3,  ///< l_i + l_j ~ 0 (continuous) or l_i l_j ~ 1 (discrete)
+  kExitInterrupted = 130,     ///< stopped by SIGINT (128 + 2, the shell's convention); no result
 };
+
+/// Throws CliError(kExitInterrupted, ...) when SIGINT (or SIGTERM) asked the run to stop
+/// (covprop::CancellationRequested()). Commands call it before writing a result, so that an
+/// interrupted run never writes one; WriteMatrixOrStdout() calls it itself.
+void ThrowIfInterrupted();
 
 /// What a command runs after the command line was parsed; returns the exit status.
 using CommandAction = std::function<int()>;
@@ -79,6 +85,7 @@ void CheckOutputPath(const std::string& path, const std::string& option_name);
 
 /// Writes `m` as Matrix Market `array` (17 significant digits): atomically to `path`, or to
 /// standard output when `path` is empty. Failures become exit status 1 with the path named.
+/// After SIGINT nothing is written: exit status 130 (see ThrowIfInterrupted()).
 void WriteMatrixOrStdout(const std::string& path, const Matrix& m);
 
 /// Formats a double with 17 significant digits (round-trips exactly).

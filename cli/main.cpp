@@ -1,7 +1,17 @@
 /// \file
 /// Entry point of the `covprop` command-line tool: builds the command table, parses the command
 /// line with CLI11 and maps every failure to one line on stderr and an exit status of
-/// CONTRACTS.md (0 solved, 1 anything else, 2 bad input, 3 no unique solution).
+/// CONTRACTS.md (0 solved, 1 anything else, 2 bad input, 3 no unique solution), plus 130 for a
+/// run stopped by SIGINT (docs/reliability.md).
+///
+/// Interrupts: the first SIGINT (or SIGTERM) only sets covprop's cancellation flag
+/// (core/cancel.hpp); long library loops poll it and stop, and no result file is written
+/// (WriteMatrixOrStdout refuses after it). If the run has not stopped kInterruptGraceSeconds
+/// later, or on a second SIGINT, the process exits at once with status 130 (the atomic writers
+/// never leave a partial result under the output name; at worst a hidden temporary file).
+
+#include <signal.h>
+#include <unistd.h>
 
 #include <csignal>
 #include <exception>
@@ -15,6 +25,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/error.hpp"
 
 #ifndef COVPROP_VERSION
@@ -23,6 +34,45 @@
 
 namespace covprop::cli {
 namespace {
+
+// How long a run may take to stop after the first interrupt before it is ended at once.
+constexpr unsigned kInterruptGraceSeconds = 5;
+
+volatile sig_atomic_t g_interrupts = 0;
+
+// Only async-signal-safe calls here: write(2), alarm(2), _exit(2) and a lock-free atomic store.
+void WriteRaw(const char* text) {
+  size_t len = 0;
+  while (text[len]) ++len;
+  ssize_t ignored = ::write(STDERR_FILENO, text, len);
+  (void)ignored;
+}
+
+void OnInterrupt(int) {
+  if (g_interrupts++ == 0) {
+    covprop::RequestCancellation();
+    ::alarm(kInterruptGraceSeconds);
+    return;
+  }
+  WriteRaw("covprop: interrupted again: quitting at once\n");
+  ::_exit(kExitInterrupted);
+}
+
+void OnGraceExpired(int) {
+  WriteRaw("covprop: interrupted: the run did not stop in time; quitting at once\n");
+  ::_exit(kExitInterrupted);
+}
+
+void InstallInterruptHandlers() {
+  struct sigaction action {};
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART;  // reads and writes in progress continue; loops poll the flag
+  action.sa_handler = &OnInterrupt;
+  ::sigaction(SIGINT, &action, nullptr);
+  ::sigaction(SIGTERM, &action, nullptr);
+  action.sa_handler = &OnGraceExpired;
+  ::sigaction(SIGALRM, &action, nullptr);
+}
 
 struct CommandEntry {
   const char* name;
@@ -76,8 +126,8 @@ int Run(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "Exit status: 0 solved, 1 solver failure or internal error, 2 bad input (file, size,\n"
-      "option), 3 the equation has no unique solution. Run 'covprop COMMAND --help' for a\n"
-      "command's options.");
+      "option), 3 the equation has no unique solution, 130 interrupted (SIGINT; no result\n"
+      "written). Run 'covprop COMMAND --help' for a command's options.");
 
   std::vector<std::pair<CLI::App*, CommandAction>> actions;
   for (const CommandEntry& entry : kCommands) {
@@ -94,8 +144,17 @@ int Run(int argc, char** argv) {
     return kExitBadInput;
   }
 
-  for (auto& [sub, action] : actions)
-    if (sub->parsed()) return action();
+  for (auto& [sub, action] : actions) {
+    if (!sub->parsed()) continue;
+    const int code = action();
+    // A loop that stopped early on the interrupt reports its own status; the exit status is
+    // the interrupt's whatever that was (a run that had finished before it keeps its own).
+    if (code != kExitSolved && CancellationRequested()) {
+      PrintError("interrupted: stopped before writing any result");
+      return kExitInterrupted;
+    }
+    return code;
+  }
   PrintError("no command given (see 'covprop --help')");
   return kExitBadInput;
 }
@@ -107,6 +166,7 @@ int main(int argc, char** argv) {
   using namespace covprop::cli;
   // A closed pipe must give a write error (exit 1), not a death by signal.
   std::signal(SIGPIPE, SIG_IGN);
+  InstallInterruptHandlers();
   try {
     return Run(argc, argv);
   } catch (const CliError& e) {

@@ -48,3 +48,9 @@ install(FILES
   ${PROJECT_BINARY_DIR}/covpropConfigVersion.cmake
   ${PROJECT_SOURCE_DIR}/cmake/FindSuiteSparse.cmake
   DESTINATION ${COVPROP_INSTALL_CMAKEDIR})
+
+# The build tree is a package too: `-Dcovprop_DIR=/path/to/build` lets a project use covprop
+# without installing it (covpropConfig.cmake above, the targets and FindSuiteSparse beside it).
+export(EXPORT covpropTargets FILE ${PROJECT_BINARY_DIR}/covpropTargets.cmake NAMESPACE covprop::)
+configure_file(${PROJECT_SOURCE_DIR}/cmake/FindSuiteSparse.cmake
+               ${PROJECT_BINARY_DIR}/FindSuiteSparse.cmake COPYONLY)

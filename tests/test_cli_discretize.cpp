@@ -126,6 +126,71 @@ TEST_F(CliDiscretizeTest, Taylor1WithGAndWarning) {
   EXPECT_LT(RelErr(ReadMatrixMarket(qd_), qd), 1e-15);
 }
 
+TEST_F(CliDiscretizeTest, TaylorOrderAndErrorEstimateInJson) {
+  // Double integrator: F^2 = 0 and Q^(i) = 0 for i > 3, so order 3 is exact (Table 4.5 row 3).
+  auto args = DiscretizeArgs("0.4");
+  args.insert(args.end(), {"--method", "taylor", "--order", "3", "--json"});
+  const RunResult r = Run(args);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"method\": \"taylor3\"")) << r.out;
+  EXPECT_LT(JsonNumber(r.out, "qd_error"), 1e-15);
+  const double dt = 0.4, q = 0.5;
+  Matrix qd(2, 2);
+  qd << dt * dt * dt / 3, dt * dt / 2, dt * dt / 2, dt;
+  EXPECT_LT(RelErr(ReadMatrixMarket(qd_), q * qd), 1e-15);
+  // Order 1 misses the dt^3/3 and dt^2/2 terms: the estimate says so, with a warning.
+  auto first = DiscretizeArgs("0.4");
+  first.insert(first.end(), {"--method", "taylor", "--order", "1", "--json"});
+  const RunResult r1 = Run(first);
+  ASSERT_EQ(r1.code, 0) << r1.err;
+  EXPECT_GT(JsonNumber(r1.out, "qd_error"), 0.1);
+  EXPECT_TRUE(Contains(r1.err, "poor")) << r1.err;
+  // Van Loan reports null estimates.
+  auto vl = DiscretizeArgs("0.4");
+  vl.insert(vl.end(), {"--method", "van-loan", "--json"});
+  const RunResult r2 = Run(vl);
+  EXPECT_TRUE(Contains(r2.out, "\"qd_error\": null")) << r2.out;
+  fs::remove(phi_);  // the bad-input checks below expect no result files
+  fs::remove(qd_);
+  for (const char* bad : {"0", "31", "x", "1.5", "007"}) {
+    auto b = DiscretizeArgs("0.4");
+    b.insert(b.end(), {"--method", "taylor", "--order", bad});
+    ExpectBadInput(b, "--order");
+  }
+  auto wrong = DiscretizeArgs("0.4");
+  wrong.insert(wrong.end(), {"--method", "van-loan", "--order", "3"});
+  ExpectBadInput(wrong, "--order applies to --method taylor");
+}
+
+TEST_F(CliDiscretizeTest, StructuredMatchesVanLoanOnBlockModel) {
+  // Two independent double integrators and a Gauss-Markov state driving the first one.
+  Matrix F = Matrix::Zero(5, 5), Qc = Matrix::Zero(5, 5);
+  F(0, 1) = 1;
+  F(1, 4) = 1;
+  F(2, 3) = 1;
+  F(4, 4) = -0.1;
+  Qc(1, 1) = 0.5;
+  Qc(3, 3) = 0.25;
+  Qc(4, 4) = 0.02;
+  const auto f = Write("F5.mtx", F);
+  const auto qc = Write("Q5.mtx", Qc);
+  const RunResult a = Run({"discretize", f, qc, "--dt", "0.7", "--phi", phi_, "--qd", qd_,
+                           "--method", "structured", "--json"});
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_TRUE(Contains(a.out, "\"method\": \"structured\""));
+  EXPECT_EQ(JsonNumber(a.out, "blocks"), 2);
+  const Matrix phi_s = ReadMatrixMarket(phi_), qd_s = ReadMatrixMarket(qd_);
+  const RunResult b = Run({"discretize", f, qc, "--dt", "0.7", "--phi", phi_, "--qd", qd_,
+                           "--method", "van-loan"});
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_LT(RelErr(phi_s, ReadMatrixMarket(phi_)), 1e-14);
+  EXPECT_LT(RelErr(qd_s, ReadMatrixMarket(qd_)), 1e-14);
+  // The second double integrator alone: Table 4.5 row 3 with q = 0.25.
+  const double dt = 0.7;
+  EXPECT_NEAR(qd_s(2, 2), 0.25 * dt * dt * dt / 3, 1e-16);
+  EXPECT_EQ(qd_s(0, 2), 0.0);
+}
+
 TEST_F(CliDiscretizeTest, BadStepValues) {
   for (const char* dt : {"abc", "nan", "inf", "-inf", "0", "-1", "1e999", "", "1.5x", " 1",
                          "0x1p3"})

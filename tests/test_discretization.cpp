@@ -2,6 +2,9 @@
 // Examples 4.10, 4.12, 4.13; ERRATA.md for the garbled double-integrator row), against an
 // independent composite-Simpson quadrature of the defining integral, against the identity
 // Qd = Pc - Phi Pc Phi' with the continuous Lyapunov solution Pc, and Taylor1's first order.
+// Also: the n-th order Taylor series (eq. 4.132) and its error estimate, Example 4.11 (first
+// order at twice the resonance), the structure-aware Van Loan against dense Van Loan, and the
+// measurement noise R_k of integrate-and-hold sensors (eqs. 4.136-4.138).
 
 #include <gtest/gtest.h>
 
@@ -12,6 +15,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "covprop/solvers/discretization.hpp"
+#include "covprop/models/linear_model.hpp"
 #include "covprop/solvers/lyapunov.hpp"
 #include "test_support.hpp"
 
@@ -178,7 +182,11 @@ TEST(Discretization, ScaledStepsAgreeWithLyapunovIdentity) {
 TEST(Discretization, AutoAndNamesRoundTrip) {
   Method m = Method::kTaylor1;
   ASSERT_TRUE(FromString("auto", &m));
-  EXPECT_EQ(m, Method::kVanLoan);
+  EXPECT_EQ(m, Method::kAuto);
+  ASSERT_TRUE(FromString("structured", &m));
+  EXPECT_EQ(m, Method::kStructured);
+  ASSERT_TRUE(FromString("taylor", &m));
+  EXPECT_EQ(m, Method::kTaylor);
   ASSERT_TRUE(FromString("taylor1", &m));
   EXPECT_EQ(m, Method::kTaylor1);
   ASSERT_TRUE(FromString("van-loan", &m));
@@ -216,10 +224,16 @@ TEST(Discretization, Taylor1IsFirstOrder) {
 TEST(Discretization, Taylor1WarnsForLargeStep) {
   DiscretizationOptions taylor;
   taylor.method = Method::kTaylor1;
-  EXPECT_TRUE(Discretize(Scalar(-1.0), Scalar(1.0), 0.05, taylor).warnings.empty());
+  // At ||F|| dt = 0.005 first order is within the 1e-2 tolerance (Qd's relative error is about
+  // ||F|| dt / 2: Qd is O(dt) itself, so first order loses one power of dt relative to Phi).
+  EXPECT_TRUE(Discretize(Scalar(-1.0), Scalar(1.0), 0.005, taylor).warnings.empty());
+  EXPECT_FALSE(Discretize(Scalar(-1.0), Scalar(1.0), 0.05, taylor).warnings.empty());
   const auto r = Discretize(Scalar(-1.0), Scalar(1.0), 0.5, taylor);
-  ASSERT_EQ(r.warnings.size(), 1u);
+  ASSERT_EQ(r.warnings.size(), 2u);  // ||F|| dt, and the error estimate against van-loan
   EXPECT_NE(r.warnings[0].find("first order"), std::string::npos);
+  EXPECT_NE(r.warnings[1].find("against van-loan"), std::string::npos);
+  // Phi = 0.5 against exp(-0.5): the estimate is the true relative error.
+  EXPECT_NEAR(r.phi_error, std::abs(0.5 - std::exp(-0.5)) / std::exp(-0.5), 1e-15);
   EXPECT_TRUE(Discretize(Scalar(-1.0), Scalar(1.0), 0.5).warnings.empty());  // van-loan: none
 }
 
@@ -261,6 +275,276 @@ TEST(Discretization, BadInputThrows) {
   EXPECT_FALSE(opts.IsValid(&why));
   EXPECT_FALSE(why.empty());
   EXPECT_TRUE(DiscretizationOptions{}.IsValid(&why));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Taylor series of order N (eq. 4.132).
+
+TEST(Discretization, TaylorSeriesOrderNConvergesAtOrderNPlusOne) {
+  const Matrix F = test::RandomNormal(5, 5, 21);
+  const Matrix Qc = test::RandomPsd(5, 5, 22);
+  for (int order : {2, 3, 4}) {
+    DiscretizationOptions opt;
+    opt.method = Method::kTaylor;
+    opt.taylor_order = order;
+    double prev_phi = 0, prev_qd = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double dt = 0.05 / (1 << k);
+      const auto t = Discretize(F, Qc, dt, opt);
+      EXPECT_EQ(t.method, "taylor" + std::to_string(order));
+      const Matrix phi_ref = (F * dt).exp();
+      const double e_phi = (t.Phi - phi_ref).norm();
+      const double e_qd = (t.Qd - SimpsonQd(F, Qc, dt, 200)).norm();
+      // The error estimate is the distance to van-loan, which equals exp(F dt) to rounding.
+      EXPECT_NEAR(t.phi_error, e_phi / phi_ref.norm(), 1e-14 + 1e-6 * t.phi_error);
+      if (k > 0) {
+        const double expect = std::pow(2.0, order + 1);  // local error O(dt^(N+1))
+        EXPECT_NEAR(prev_phi / e_phi / expect, 1.0, 0.15) << order << " " << dt;
+        // Qd's series starts at dt^1, so its truncation is O(dt^(N+1)) as well.
+        EXPECT_NEAR(prev_qd / e_qd / expect, 1.0, 0.15) << order << " " << dt;
+      }
+      prev_phi = e_phi;
+      prev_qd = e_qd;
+    }
+  }
+}
+
+TEST(Discretization, TaylorSeriesIsExactForTripleIntegratorAtOrderFive) {
+  // F nilpotent (F^3 = 0): Q^(i) = 0 for i > 5 and (F dt)^i = 0 for i > 2, so order 5 gives the
+  // closed form of Table 4.5 row 4 (up to rounding), and order 4 misses only the dt^5/20 term.
+  const double q = 0.7, dt = 1.3;
+  Matrix F = Matrix::Zero(3, 3);
+  F(0, 1) = F(1, 2) = 1;
+  Matrix Qc = Matrix::Zero(3, 3);
+  Qc(2, 2) = q;
+  Matrix qd(3, 3);
+  qd << std::pow(dt, 5) / 20, std::pow(dt, 4) / 8, std::pow(dt, 3) / 6,  //
+      std::pow(dt, 4) / 8, std::pow(dt, 3) / 3, dt * dt / 2,            //
+      std::pow(dt, 3) / 6, dt * dt / 2, dt;
+  qd *= q;
+  DiscretizationOptions opt;
+  opt.method = Method::kTaylor;
+  opt.taylor_order = 5;
+  const auto r = Discretize(F, Qc, dt, opt);
+  EXPECT_LT(RelErr(r.Qd, qd), 1e-15);
+  EXPECT_LT(r.qd_error, 1e-14);
+  EXPECT_TRUE(r.warnings.empty());
+  opt.taylor_order = 4;
+  const auto r4 = Discretize(F, Qc, dt, opt);
+  EXPECT_NEAR(qd(0, 0) - r4.Qd(0, 0), q * std::pow(dt, 5) / 20, 1e-14);
+  EXPECT_NEAR(r4.Qd(0, 1), qd(0, 1), 1e-15);
+}
+
+TEST(Discretization, TaylorHighOrderMatchesVanLoanForSmallSteps) {
+  const Matrix F = test::RandomNormal(6, 6, 31);
+  const Matrix G = test::RandomNormal(6, 2, 32);
+  const Matrix Qc = test::RandomPsd(2, 2, 33);
+  DiscretizationOptions opt;
+  opt.method = Method::kTaylor;
+  opt.taylor_order = 14;
+  const double dt = 0.2 / F.cwiseAbs().colwise().sum().maxCoeff();
+  const auto t = Discretize(F, G, Qc, dt, opt);
+  const auto v = Discretize(F, G, Qc, dt);
+  EXPECT_LT(RelErr(t.Phi, v.Phi), 1e-15);
+  EXPECT_LT(RelErr(t.Qd, v.Qd), 1e-14);
+  EXPECT_LT(t.qd_error, 1e-14);
+  DiscretizationOptions bad = opt;
+  bad.taylor_order = 0;
+  EXPECT_THROW(Discretize(F, G, Qc, dt, bad), std::invalid_argument);
+  bad.taylor_order = 31;
+  EXPECT_THROW(Discretize(F, G, Qc, dt, bad), std::invalid_argument);
+  opt.estimate_error = false;
+  EXPECT_TRUE(std::isnan(Discretize(F, G, Qc, dt, opt).qd_error));
+}
+
+TEST(Discretization, Example411FirstOrderAtTwiceTheResonanceIsAbsurd) {
+  // Seed Example 4.11: the harmonic resonator (Example 4.10's F) sampled at twice its resonance
+  // frequency, theta = omega dt = pi. With the exact Phi = -exp(-dt/tau) I and Q_k = Q dt the
+  // steady state P = Phi P Phi' + Q dt has P11 = 0: "no displacement", which is absurd. With
+  // Van Loan's Q_k the discrete steady state is the continuous one (Example 4.9, ERRATA:
+  // correct), P = q tau / (4 (w^2 + tau^-2)) diag(1, w^2 + tau^-2).
+  const double w = 2.0, tau = 5.0, q = 0.3, dt = M_PI / w;
+  Matrix F(2, 2);
+  F << 0, 1, -(w * w + 1 / (tau * tau)), -2 / tau;
+  Matrix Qc = Matrix::Zero(2, 2);
+  Qc(1, 1) = q;
+  DiscretizationOptions first;
+  first.method = Method::kTaylor1;
+  const auto t1 = Discretize(F, Qc, dt, first);
+  const auto vl = Discretize(F, Qc, dt);
+  EXPECT_LT(RelErr(vl.Phi, -std::exp(-dt / tau) * Matrix(Matrix::Identity(2, 2))), 1e-14);
+  // The estimate flags first order as poor, far beyond the tolerance.
+  EXPECT_GT(t1.qd_error, 0.5);
+  bool warned = false;
+  for (const auto& msg : t1.warnings) warned |= msg.find("poor") != std::string::npos;
+  EXPECT_TRUE(warned);
+
+  auto steady = [&](const Matrix& qd) {  // P = Phi P Phi' + Qd by fixed-point iteration
+    Matrix P = Matrix::Zero(2, 2);
+    for (int k = 0; k < 400; ++k) P = vl.Phi * P * vl.Phi.transpose() + qd;
+    return P;
+  };
+  const Matrix p_first = steady(t1.Qd);
+  EXPECT_EQ(t1.Qd, Matrix(Qc * dt));
+  EXPECT_LT(std::abs(p_first(0, 0)), 1e-15 * p_first(1, 1));  // the absurd zero
+  const double a = w * w + 1 / (tau * tau);
+  Matrix p_cont = Matrix::Zero(2, 2);
+  p_cont(0, 0) = q * tau / (4 * a);
+  p_cont(1, 1) = q * tau / 4;
+  EXPECT_LT(RelErr(steady(vl.Qd), p_cont), 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Structure-aware Van Loan.
+
+// A navigation-like model: a 9-state hub driven by source groups (sensor errors: Gauss-Markov,
+// random constants, a coupled pair), noise correlated between the hub and one source group, and
+// an independent 3-state component.
+struct SyntheticModel {
+  Matrix F, G, Qc;
+};
+SyntheticModel NavigationLike(unsigned seed, const std::vector<int>& group_sizes) {
+  const int na = 9;
+  int n = na + 3;
+  for (int g : group_sizes) n += g;
+  SyntheticModel m;
+  m.F = Matrix::Zero(n, n);
+  m.F.topLeftCorner(na, na) = 0.3 * test::RandomNormal(na, na, seed);
+  const Matrix coupling = test::RandomNormal(na, n, seed + 1);
+  const Matrix local = test::RandomNormal(n, n, seed + 2);
+  int off = na;
+  for (size_t k = 0; k < group_sizes.size(); ++k) {
+    const int g = group_sizes[k];
+    if (k % 3 == 0) {  // random constants: F block zero
+    } else if (k % 3 == 1) {  // Gauss-Markov
+      for (int i = 0; i < g; ++i) m.F(off + i, off + i) = -1.0 / (10.0 + i);
+    } else {  // a coupled group
+      m.F.block(off, off, g, g) = 0.2 * local.block(off, off, g, g);
+    }
+    for (int i = 0; i < g; ++i)  // each source state drives two hub states
+      for (int r : {static_cast<int>((off + i) % na), static_cast<int>((off + 3 * i + 1) % na)})
+        m.F(r, off + i) = coupling(r, off + i);
+    off += g;
+  }
+  m.F.block(off, off, 3, 3) = -Matrix::Identity(3, 3) + 0.1 * local.block(0, 0, 3, 3);
+  // Noises: 3 on the hub, one per source state, one shared by hub state 0 and the first
+  // state of group 1, 3 on the independent component.
+  const int m_noises = 3 + (n - na - 3) + 1 + 3;
+  m.G = Matrix::Zero(n, m_noises);
+  m.G.block(3, 0, 3, 3) = Matrix::Identity(3, 3);
+  for (int i = na; i < n - 3; ++i) m.G(i, 3 + i - na) = 1.0;
+  const int shared = 3 + (n - na - 3);
+  m.G(0, shared) = 0.5;
+  m.G(na + group_sizes[0], shared) = 1.0;
+  m.G.block(n - 3, shared + 1, 3, 3) = Matrix::Identity(3, 3);
+  m.Qc = test::RandomPsd(m_noises, m_noises, seed + 3);
+  // Diagonal Qc except the hub's three noises (correlated): keeps the source groups apart.
+  Matrix qc = Matrix(m.Qc.diagonal().asDiagonal());
+  qc.topLeftCorner(3, 3) = m.Qc.topLeftCorner(3, 3);
+  m.Qc = qc;
+  return m;
+}
+
+TEST(Discretization, StructuredAgreesWithDenseVanLoan) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const auto m = NavigationLike(40 + 10 * seed, {3, 3, 2, 1, 1, 3, 4, 6, 1, 2, 3, 1});
+    for (double dt : {0.01, 0.5, 5.0, 20.0}) {
+      // At dt = 20 both sides take 6 doublings; their rounding grows with it.
+      const double tol = dt > 10 ? 1e-12 : 1e-13;
+      DiscretizationOptions s;
+      s.method = Method::kStructured;
+      const auto a = Discretize(m.F, m.G, m.Qc, dt, s);
+      const auto b = Discretize(m.F, m.G, m.Qc, dt);
+      ASSERT_EQ(a.status, DiscretizationStatus::kSuccess);
+      EXPECT_EQ(a.method, "structured");
+      EXPECT_EQ(a.blocks, 2);           // the navigation-like component and the extra one
+      EXPECT_GT(a.exponentials, 4);     // hub + several bins + the extra component
+      EXPECT_LT(RelErr(a.Phi, b.Phi), tol) << seed << " " << dt;
+      EXPECT_LT(RelErr(a.Qd, b.Qd), tol) << seed << " " << dt;
+      EXPECT_TRUE(IsSymmetric(a.Qd));
+      // Zero where the blocks are independent (exactly, not to rounding).
+      const Eigen::Index n = m.F.rows();
+      EXPECT_EQ(a.Phi.bottomLeftCorner(3, n - 3).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_EQ(a.Qd.bottomLeftCorner(3, n - 3).cwiseAbs().maxCoeff(), 0.0);
+    }
+  }
+}
+
+TEST(Discretization, StructuredDecouplesBlockDiagonalAndAutoChooses) {
+  // Five independent random blocks, permuted so they interleave in the state order.
+  const int nb = 5, bs = 4, n = nb * bs;
+  Matrix F0 = Matrix::Zero(n, n), W0 = Matrix::Zero(n, n);
+  for (int b = 0; b < nb; ++b) {
+    F0.block(b * bs, b * bs, bs, bs) = test::RandomStableContinuous(bs, 60 + b);
+    W0.block(b * bs, b * bs, bs, bs) = test::RandomPsd(bs, bs, 70 + b);
+  }
+  Eigen::PermutationMatrix<Eigen::Dynamic> perm(n);
+  for (int i = 0; i < n; ++i) perm.indices()[i] = (i * 7) % n;  // 7 coprime with 20
+  const Matrix F = perm * F0 * perm.transpose(), W = perm * W0 * perm.transpose();
+  const auto groups = IndependentStateGroups(F, W);
+  ASSERT_EQ(groups.size(), static_cast<size_t>(nb));
+  for (const auto& g : groups) EXPECT_EQ(g.size(), static_cast<size_t>(bs));
+  DiscretizationOptions opt;
+  opt.method = Method::kAuto;
+  const auto a = Discretize(F, W, 0.3, opt);
+  const auto b = Discretize(F, W, 0.3);
+  EXPECT_EQ(a.method, "structured");
+  EXPECT_EQ(a.blocks, nb);
+  EXPECT_LT(RelErr(a.Phi, b.Phi), 1e-14);
+  EXPECT_LT(RelErr(a.Qd, b.Qd), 1e-14);
+  // Small models: auto is plain Van Loan.
+  EXPECT_EQ(Discretize(Scalar(-1), Scalar(1), 0.1, opt).method, "van-loan");
+}
+
+TEST(Discretization, StructuredHandlesLongStepsAndOneFullComponent) {
+  // A dense random component has no triangular split: dense Van Loan inside, same result.
+  const Matrix F = test::RandomStableContinuous(12, 81);
+  const Matrix W = test::RandomPsd(12, 12, 82);
+  DiscretizationOptions s;
+  s.method = Method::kStructured;
+  const auto a = Discretize(F, W, 50.0, s);
+  const auto b = Discretize(F, W, 50.0);
+  EXPECT_EQ(a.exponentials, 1);
+  EXPECT_GT(a.squarings, 0);
+  EXPECT_LT(RelErr(a.Phi, b.Phi), 1e-13);
+  EXPECT_LT(RelErr(a.Qd, b.Qd), 1e-13);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Measurement noise (eqs. 4.136-4.138).
+
+TEST(Discretization, MeasurementNoiseOfIntegrateAndHoldSensor) {
+  // Independent check through Van Loan: the integral u = int_0^dt v dt of white noise with
+  // spectral density R is the state of du/dt = v (F = 0, G = I, Qc = R), whose Qd is the
+  // covariance of u: R dt. The average u / dt then has covariance R / dt.
+  Matrix R(2, 2);
+  R << 0.04, 0.01, 0.01, 0.09;
+  const double dt = 0.25;
+  const auto integrator = Discretize(Matrix::Zero(2, 2), R, dt);
+  EXPECT_LT(RelErr(DiscretizeMeasurementNoise(R, dt, MeasurementSampling::kIntegrate),
+                   integrator.Qd), 1e-15);
+  EXPECT_LT(RelErr(DiscretizeMeasurementNoise(R, dt), integrator.Qd / (dt * dt)), 1e-15);
+  // Time-varying R(t) = R0 + R1 t^2: R-bar = R0 + R1 (t1^3 - t0^3) / (3 dt) (eq. 4.138).
+  const Matrix R1 = 0.5 * R;
+  const double t0 = 2.0, t1 = 2.0 + dt;
+  const Matrix rk = DiscretizeMeasurementNoise(
+      [&](double t) { return Matrix(R + R1 * t * t); }, t0, t1);
+  const Matrix rbar = R + R1 * (std::pow(t1, 3) - std::pow(t0, 3)) / (3 * dt);
+  EXPECT_LT(RelErr(rk, rbar / dt), 1e-15);
+  EXPECT_THROW(DiscretizeMeasurementNoise(R, 0.0), std::invalid_argument);
+  EXPECT_THROW(DiscretizeMeasurementNoise(Matrix::Zero(2, 3), 1.0), std::invalid_argument);
+  EXPECT_THROW(DiscretizeMeasurementNoise([](double) { return Matrix(2, 3); }, 0, 1),
+               std::invalid_argument);
+  EXPECT_THROW(DiscretizeMeasurementNoise([](double) { return Matrix(2, 2); }, 1, 0),
+               std::invalid_argument);
+
+  LinearModel model;
+  model.F = Matrix::Zero(2, 2);
+  model.H = Matrix::Identity(2, 2);
+  model.R = R;
+  const auto dm = DiscretizeMeasurement(model, dt);
+  EXPECT_EQ(dm.H, model.H);
+  EXPECT_LT(RelErr(dm.R, R / dt), 1e-15);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // Tests of Propagate(): equality with a direct loop, convergence to the Stein steady state
-// of LyapunovSolver, exact symmetry, steps = 0, overflow and bad input.
+// of LyapunovSolver, exact symmetry, steps = 0, overflow and bad input; kernel choice
+// (PropagationOptions: auto, dense, block-sparse) and the block-sparse path against the dense.
 
 #include <gtest/gtest.h>
 
@@ -7,6 +8,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "covprop/solvers/lyapunov.hpp"
 #include "covprop/solvers/propagation.hpp"
@@ -110,6 +113,80 @@ TEST(Propagation, BadInputThrows) {
   EXPECT_THROW(Propagate(I, bad, &P, 1), std::invalid_argument);
   EXPECT_THROW(Propagate(I, I, &bad, 1), std::invalid_argument);
   EXPECT_TRUE(P == I);  // untouched by the rejected calls
+}
+
+// An INS-like structure: 6 dense leading rows, 40 diagonal trailing states.
+void Structured(Matrix* Phi, Matrix* Qd, Matrix* P0) {
+  const Eigen::Index n = 46;
+  *Phi = Matrix::Zero(n, n);
+  Phi->topRows(6) = test::RandomNormal(6, n, 61) * 0.03;
+  Phi->topLeftCorner(6, 6) += Matrix::Identity(6, 6) * 0.9;
+  for (Eigen::Index i = 6; i < n; ++i) (*Phi)(i, i) = i % 2 ? 1.0 : 0.97;
+  *Qd = test::RandomPsd(n, 3, 62);
+  *P0 = test::RandomPsd(n, n, 63);
+}
+
+TEST(PropagationOptions, AutoPicksBlockSparseOnStructuredPhi) {
+  Matrix Phi, Qd, P0;
+  Structured(&Phi, &Qd, &P0);
+  Matrix P = P0, ref = P0;
+  const PropagationSummary s = Propagate(Phi, Qd, &P, 30);
+  for (int k = 0; k < 30; ++k) ref = Matrix(Phi * ref * Phi.transpose() + Qd);
+  EXPECT_EQ(s.method, "block-sparse");
+  EXPECT_EQ(s.block_sizes, (std::vector<Eigen::Index>{6, 40}));
+  EXPECT_EQ(s.status, PropagationStatus::kSuccess);
+  EXPECT_EQ(s.steps, 30);
+  EXPECT_TRUE(s.symmetric);
+  EXPECT_EQ(s.relative_asymmetry, 0.0);
+  EXPECT_LT(RelErr(P, ref), 1e-14);
+  EXPECT_TRUE(P == P.transpose());
+  // Forced dense: same numbers to rounding, reported as dense.
+  Matrix Pd = P0;
+  PropagationOptions dense;
+  dense.method = PropagationMethod::kDense;
+  EXPECT_EQ(Propagate(Phi, Qd, &Pd, 30, dense).method, "dense");
+  EXPECT_LT(RelErr(Pd, ref), 1e-14);
+  // A dense Phi stays on the dense kernel under auto.
+  Matrix Pa = P0;
+  EXPECT_EQ(Propagate(test::RandomStableDiscrete(46, 64), Qd, &Pa, 2).method, "dense");
+}
+
+TEST(PropagationOptions, ForcedBlockSparseAndGivenPartition) {
+  Matrix Phi, Qd, P0;
+  Structured(&Phi, &Qd, &P0);
+  PropagationOptions opt;
+  opt.method = PropagationMethod::kBlockSparse;
+  opt.block_sizes = {3, 3, 20, 20};
+  opt.parallel = false;
+  Matrix P = P0;
+  const PropagationSummary s = Propagate(Phi, Qd, &P, 10, opt);
+  EXPECT_EQ(s.block_sizes, opt.block_sizes);
+  Matrix ref = P0;
+  for (int k = 0; k < 10; ++k) ref = Matrix(Phi * ref * Phi.transpose() + Qd);
+  EXPECT_LT(RelErr(P, ref), 1e-14);
+  // Bad partition and asymmetric input under kBlockSparse are refused; P untouched.
+  opt.block_sizes = {3, 3};
+  Matrix Q = P0;
+  EXPECT_THROW(Propagate(Phi, Qd, &Q, 1, opt), std::invalid_argument);
+  opt.block_sizes = {46};
+  Matrix asym = Qd;
+  asym(0, 1) += 1.0;
+  EXPECT_THROW(Propagate(Phi, asym, &Q, 1, opt), std::invalid_argument);
+  EXPECT_TRUE(Q == P0);
+  EXPECT_STREQ(ToString(PropagationMethod::kBlockSparse), "block-sparse");
+}
+
+TEST(PropagationOptions, BlockSparseOverflowKeepsLastFiniteIterate) {
+  Matrix Phi, Qd, P0;
+  Structured(&Phi, &Qd, &P0);
+  Phi(30, 30) = 1e120;
+  Matrix P = P0;
+  const PropagationSummary s = Propagate(Phi, Qd, &P, 50);
+  EXPECT_EQ(s.method, "block-sparse");
+  EXPECT_EQ(s.status, PropagationStatus::kOverflow);
+  EXPECT_LT(s.steps, 50);
+  EXPECT_TRUE(P.allFinite());
+  EXPECT_NE(s.message.find("non-finite"), std::string::npos);
 }
 
 }  // namespace

@@ -4,12 +4,16 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
+#include <utility>
 
 #include <Eigen/Core>
+#include <Eigen/SparseCore>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "covprop/core/validation.hpp"
+#include "covprop/models/linear_model.hpp"
 
 namespace covprop {
 namespace {
@@ -39,44 +43,407 @@ std::string Number(double x) {
   return buf;
 }
 
+using Index = Eigen::Index;
+using Method = DiscretizationOptions::Method;
+
+double OneNorm(const Matrix& m) {
+  return m.size() ? m.cwiseAbs().colwise().sum().maxCoeff() : 0.0;
+}
+
+// Dense Van Loan with scaling and doubling (docs/discretization.md). Returns the squarings.
+int DenseVanLoan(const Matrix& F, const Matrix& W, double dt, double max_scaled_norm,
+                 Matrix* phi_out, Matrix* qd_out) {
+  const Index n = F.rows();
+  const double f_norm_dt = OneNorm(F) * dt;
+  // Scaled step h = dt / 2^s with ||F||_1 h <= max_scaled_norm keeps exp(-F h) bounded.
+  int s = 0;
+  if (f_norm_dt > max_scaled_norm)
+    s = static_cast<int>(std::ceil(std::log2(f_norm_dt / max_scaled_norm)));
+  const double h = std::ldexp(dt, -s);
+  Matrix M = Matrix::Zero(2 * n, 2 * n);
+  M.topLeftCorner(n, n) = -h * F;
+  M.topRightCorner(n, n) = h * W;
+  M.bottomRightCorner(n, n) = h * F.transpose();
+  const Matrix E = M.exp();
+  // E = [[exp(-F h), exp(-F h) Qd(h)], [0, exp(F' h)]] (docs/discretization.md).
+  Matrix phi = E.bottomRightCorner(n, n).transpose();
+  Matrix qd = phi * E.topRightCorner(n, n);
+  // Doubling: Phi(2h) = Phi(h)^2, Qd(2h) = Phi(h) Qd(h) Phi(h)' + Qd(h).
+  Matrix tmp(n, n), phi2(n, n);
+  for (int k = 0; k < s; ++k) {
+    tmp.noalias() = phi * qd;
+    qd.noalias() += tmp * phi.transpose();
+    phi2.noalias() = phi * phi;
+    phi.swap(phi2);
+  }
+  *phi_out = std::move(phi);
+  *qd_out = std::move(qd);
+  return s;
+}
+
+// Van Loan's pair (Phi, Qd) summed as the power series of the same exponential, for the
+// structured method's blocks: Phi(h) = sum (F h)^i / i!, Qd(h) = sum X_i with X_1 = W h,
+// X_{i+1} = (F X_i + X_i F') h / (i + 1), at h = dt / 2^s with ||F||_1 h <= 1/4, summed until
+// a term is below 1e-18 of the sum (at most 40 terms), then doubled s times as DenseVanLoan
+// does. With ||F h|| <= 1/4 the terms fall by 4 (i + 1) each, so rounding stays at a few ulps
+// of the sums; F is applied as a sparse matrix (nnz n flops per term instead of n^3), which is
+// what makes sensor-error blocks cheap. Requires a symmetric W.
+int SeriesVanLoan(const Matrix& F, const Matrix& W, double dt, Matrix* phi_out, Matrix* qd_out) {
+  const Index n = F.rows();
+  const double f_norm_dt = OneNorm(F) * dt;
+  int s = 0;
+  if (f_norm_dt > 0.25) s = static_cast<int>(std::ceil(std::log2(f_norm_dt / 0.25)));
+  const double h = std::ldexp(dt, -s);
+  const Eigen::SparseMatrix<double> Fs = F.sparseView();
+  Matrix phi = Matrix::Identity(n, n);
+  Matrix term = Matrix::Identity(n, n);
+  Matrix x = W * h;
+  Matrix qd = x;
+  Matrix y(n, n);
+  const double w_norm = OneNorm(qd);
+  bool phi_done = false, qd_done = w_norm == 0.0;
+  for (int i = 1; i <= 40 && !(phi_done && qd_done); ++i) {
+    if (!phi_done) {
+      y.noalias() = Fs * term;
+      term = y * (h / i);
+      phi += term;
+      phi_done = OneNorm(term) <= 1e-18 * OneNorm(phi);
+    }
+    if (!qd_done) {
+      y.noalias() = Fs * x;  // F X; X symmetric, so X F' = (F X)'
+      x = (y + y.transpose()) * (h / (i + 1));
+      qd += x;
+      qd_done = OneNorm(x) <= 1e-18 * OneNorm(qd);
+    }
+  }
+  Matrix tmp(n, n), phi2(n, n);
+  for (int k = 0; k < s; ++k) {
+    tmp.noalias() = phi * qd;
+    qd.noalias() += tmp * phi.transpose();
+    phi2.noalias() = phi * phi;
+    phi.swap(phi2);
+  }
+  *phi_out = std::move(phi);
+  *qd_out = std::move(qd);
+  return s;
+}
+
+// The structured method's kernel for one block: the series for a sparse F (at most 30 % of
+// the entries non-zero, or n <= 2) and a symmetric W (always the case for a symmetric Qc),
+// else dense Van Loan (Pade), which is the more accurate one for a dense F over a long step.
+int BlockVanLoan(const Matrix& F, const Matrix& W, double dt, double max_scaled_norm,
+                 bool symmetric, Matrix* phi, Matrix* qd) {
+  const Index n = F.rows();
+  const Index nnz = (F.array() != 0.0).count();
+  const bool sparse = n <= 2 || static_cast<double>(nnz) <= 0.3 * static_cast<double>(n * n);
+  return symmetric && sparse ? SeriesVanLoan(F, W, dt, phi, qd)
+                             : DenseVanLoan(F, W, dt, max_scaled_norm, phi, qd);
+}
+
+// Taylor series of order N (eq. 4.132), Horner-free accumulation of the terms.
+void TaylorSeries(const Matrix& F, const Matrix& W, double dt, int order, Matrix* phi_out,
+                  Matrix* qd_out) {
+  const Index n = F.rows();
+  Matrix phi = Matrix::Identity(n, n);
+  Matrix term = Matrix::Identity(n, n);  // (F dt)^i / i!
+  Matrix qi = W;                         // Q^(i) dt^i / i!, starting at i = 1
+  qi *= dt;
+  Matrix qd = qi;
+  Matrix next(n, n);
+  for (int i = 1; i <= order; ++i) {
+    next.noalias() = F * term;
+    term = next * (dt / i);
+    phi += term;
+    if (i < order) {
+      // Q^(i+1) dt^(i+1)/(i+1)! = (F X + X F') dt/(i+1) with X = Q^(i) dt^i / i!.
+      next.noalias() = F * qi;
+      next.noalias() += qi * F.transpose();
+      qi = next * (dt / (i + 1));
+      qd += qi;
+    }
+  }
+  *phi_out = std::move(phi);
+  *qd_out = std::move(qd);
+}
+
+// Union-find over state indices.
+struct DisjointSets {
+  explicit DisjointSets(Index n) : parent(static_cast<size_t>(n)) {
+    std::iota(parent.begin(), parent.end(), Index{0});
+  }
+  Index Find(Index i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  }
+  void Join(Index a, Index b) {
+    a = Find(a);
+    b = Find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+  std::vector<Index> parent;
+};
+
+std::vector<std::vector<Index>> Groups(DisjointSets* sets, const std::vector<Index>& members) {
+  std::vector<std::vector<Index>> out;
+  std::vector<Index> slot(sets->parent.size(), -1);
+  for (Index i : members) {
+    const Index r = sets->Find(i);
+    if (slot[r] < 0) {
+      slot[r] = static_cast<Index>(out.size());
+      out.emplace_back();
+    }
+    out[slot[r]].push_back(i);
+  }
+  return out;
+}
+
+// Strongly connected components (Tarjan, iterative) of the directed graph j -> i for
+// F(i, j) != 0 restricted to `members`; returns comp id per member position.
+std::vector<int> StronglyConnected(const Matrix& F, const std::vector<Index>& members) {
+  const int m = static_cast<int>(members.size());
+  std::vector<std::vector<int>> succ(m);
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b)
+      if (a != b && F(members[b], members[a]) != 0.0) succ[a].push_back(b);  // a drives b
+  std::vector<int> index(m, -1), low(m, 0), comp(m, -1), stack;
+  std::vector<char> on_stack(m, 0);
+  int counter = 0, ncomp = 0;
+  std::vector<std::pair<int, size_t>> call;
+  for (int root = 0; root < m; ++root) {
+    if (index[root] >= 0) continue;
+    call.push_back({root, 0});
+    index[root] = low[root] = counter++;
+    stack.push_back(root);
+    on_stack[root] = 1;
+    while (!call.empty()) {
+      auto& [v, it] = call.back();
+      if (it < succ[v].size()) {
+        const int w = succ[v][it++];
+        if (index[w] < 0) {
+          index[w] = low[w] = counter++;
+          stack.push_back(w);
+          on_stack[w] = 1;
+          call.push_back({w, 0});
+        } else if (on_stack[w]) {
+          low[v] = std::min(low[v], index[w]);
+        }
+      } else {
+        const int vv = v;
+        if (low[vv] == index[vv]) {
+          int w;
+          do {
+            w = stack.back();
+            stack.pop_back();
+            on_stack[w] = 0;
+            comp[w] = ncomp;
+          } while (w != vv);
+          ++ncomp;
+        }
+        call.pop_back();
+        if (!call.empty()) low[call.back().first] = std::min(low[call.back().first], low[vv]);
+      }
+    }
+  }
+  return comp;
+}
+
+double Cube(double x) { return x * x * x; }
+
+// One independent group: dense Van Loan, or the block-triangular split when it pays.
+// Writes Phi(idx, idx), Qd(idx, idx). Returns the exponentials taken.
+int StructuredGroup(const Matrix& F, const Matrix& W, const std::vector<Index>& idx, double dt,
+                    double max_scaled_norm, bool symmetric, Matrix* Phi, Matrix* Qd,
+                    int* squarings) {
+  const Index m = static_cast<Index>(idx.size());
+  auto dense = [&]() {
+    Matrix phi, qd;
+    *squarings = std::max(*squarings, BlockVanLoan(F(idx, idx), W(idx, idx), dt,
+                                                   max_scaled_norm, symmetric, &phi, &qd));
+    (*Phi)(idx, idx) = phi;
+    (*Qd)(idx, idx) = qd;
+    return 1;
+  };
+  if (m < 8) return dense();
+  // Split into a hub a and sources c with F[c, a] = 0 (c closed under "is driven by"). Two
+  // candidates, the cheaper wins: (A) c = the source SCCs (no edge into them from another
+  // SCC); (B) a = the largest SCC and everything it drives, directly or not (for an INS model:
+  // the navigation errors), c = the rest (sensor errors, with their own internal chains).
+  const std::vector<int> comp = StronglyConnected(F, idx);
+  const int ncomp = comp.empty() ? 0 : *std::max_element(comp.begin(), comp.end()) + 1;
+  std::vector<char> driven(ncomp, 0);
+  std::vector<int> comp_size(ncomp, 0);
+  for (Index x = 0; x < m; ++x) ++comp_size[comp[x]];
+  for (Index x = 0; x < m; ++x)
+    for (Index y = 0; y < m; ++y)
+      if (comp[x] != comp[y] && F(idx[x], idx[y]) != 0.0) driven[comp[x]] = 1;  // y drives x
+  std::vector<char> in_hub_b(m, 0);
+  {
+    const int big = static_cast<int>(std::max_element(comp_size.begin(), comp_size.end()) -
+                                     comp_size.begin());
+    std::vector<Index> queue;
+    for (Index x = 0; x < m; ++x)
+      if (comp[x] == big) {
+        in_hub_b[x] = 1;
+        queue.push_back(x);
+      }
+    while (!queue.empty()) {
+      const Index y = queue.back();
+      queue.pop_back();
+      for (Index x = 0; x < m; ++x)
+        if (!in_hub_b[x] && F(idx[x], idx[y]) != 0.0) {
+          in_hub_b[x] = 1;
+          queue.push_back(x);
+        }
+    }
+  }
+  struct Plan {
+    std::vector<Index> hub;
+    std::vector<std::vector<Index>> bins;
+    double cost = std::numeric_limits<double>::infinity();
+  };
+  auto plan_for = [&](const std::vector<char>& in_hub) {
+    Plan plan;
+    std::vector<Index> sources;
+    for (Index x = 0; x < m; ++x) (in_hub[x] ? plan.hub : sources).push_back(idx[x]);
+    if (plan.hub.empty() || sources.empty()) return plan;
+    // Source groups: connected through F or W within the sources.
+    DisjointSets sets(F.rows());
+    for (Index i : sources)
+      for (Index j : sources)
+        if (i < j && (W(i, j) != 0.0 || W(j, i) != 0.0 || F(i, j) != 0.0 || F(j, i) != 0.0))
+          sets.Join(i, j);
+    // Bin the groups: a bin of g source states costs (|a| + g)^3, so bins of about |a|/2
+    // states minimize sum (|a| + g)^3 over the bins for a fixed total.
+    const double a = static_cast<double>(plan.hub.size());
+    const Index target = std::max<Index>(1, static_cast<Index>(plan.hub.size() / 2));
+    for (const auto& g : Groups(&sets, sources)) {
+      if (plan.bins.empty() || static_cast<Index>(plan.bins.back().size()) >= target)
+        plan.bins.emplace_back();
+      plan.bins.back().insert(plan.bins.back().end(), g.begin(), g.end());
+    }
+    plan.cost = Cube(a);
+    for (const auto& b : plan.bins) plan.cost += Cube(a + static_cast<double>(b.size()));
+    return plan;
+  };
+  std::vector<char> in_hub_a(m, 0);
+  for (Index x = 0; x < m; ++x) in_hub_a[x] = driven[comp[x]];
+  Plan plan = plan_for(in_hub_a);
+  Plan plan_b = plan_for(in_hub_b);
+  if (plan_b.cost < plan.cost) plan = std::move(plan_b);
+  if (!(plan.cost <= 0.5 * Cube(static_cast<double>(m)))) return dense();
+  const std::vector<Index>& hub = plan.hub;
+  const std::vector<std::vector<Index>>& bins = plan.bins;
+
+  int exps = 0;
+  // The hub alone: Phi_aa and the Qd of the noise entering the hub directly (W_aa).
+  {
+    Matrix phi, qd;
+    *squarings = std::max(*squarings, BlockVanLoan(F(hub, hub), W(hub, hub), dt,
+                                                   max_scaled_norm, symmetric, &phi, &qd));
+    (*Phi)(hub, hub) = phi;
+    (*Qd)(hub, hub) = qd;
+    ++exps;
+  }
+  // Each bin c_j: the subsystem a + c_j with W restricted to the entries that involve c_j.
+  // By linearity of Qd in W, the parts add up; Phi(a, c_j), Phi(c_j, c_j), Qd(a, c_j),
+  // Qd(c_j, c_j) come from this subsystem alone (docs/discretization.md).
+  const Index na = static_cast<Index>(hub.size());
+  for (const auto& bin : bins) {
+    std::vector<Index> sub = hub;
+    sub.insert(sub.end(), bin.begin(), bin.end());
+    Matrix w = W(sub, sub);
+    w.topLeftCorner(na, na).setZero();
+    Matrix phi, qd;
+    *squarings = std::max(*squarings, BlockVanLoan(F(sub, sub), w, dt, max_scaled_norm,
+                                                   symmetric, &phi, &qd));
+    ++exps;
+    const Index nc = static_cast<Index>(bin.size());
+    (*Phi)(hub, bin) = phi.topRightCorner(na, nc);
+    (*Phi)(bin, bin) = phi.bottomRightCorner(nc, nc);
+    Matrix qaa = (*Qd)(hub, hub);
+    qaa += qd.topLeftCorner(na, na);
+    (*Qd)(hub, hub) = qaa;
+    (*Qd)(hub, bin) = qd.topRightCorner(na, nc);
+    (*Qd)(bin, hub) = qd.bottomLeftCorner(nc, na);
+    (*Qd)(bin, bin) = qd.bottomRightCorner(nc, nc);
+  }
+  return exps;
+}
+
+void CheckStep(double dt) {
+  if (!std::isfinite(dt) || !(dt > 0))
+    throw std::invalid_argument("dt must be a finite number > 0, got " + Number(dt));
+}
+
 }  // namespace
+
+std::vector<std::vector<Index>> IndependentStateGroups(const Matrix& F, const Matrix& W) {
+  if (F.rows() != F.cols() || W.rows() != F.rows() || W.cols() != F.cols())
+    throw std::invalid_argument("IndependentStateGroups: F and W must be n x n");
+  const Index n = F.rows();
+  DisjointSets sets(n);
+  for (Index j = 0; j < n; ++j)
+    for (Index i = 0; i < n; ++i)
+      if (i != j && (F(i, j) != 0.0 || W(i, j) != 0.0)) sets.Join(i, j);
+  std::vector<Index> all(static_cast<size_t>(n));
+  std::iota(all.begin(), all.end(), Index{0});
+  return Groups(&sets, all);
+}
 
 bool DiscretizationOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& why) {
     if (error) *error = why;
     return false;
   };
-  if (method != Method::kVanLoan && method != Method::kTaylor1)
-    return fail("unknown discretization method");
+  switch (method) {
+    case Method::kVanLoan:
+    case Method::kTaylor1:
+    case Method::kTaylor:
+    case Method::kStructured:
+    case Method::kAuto:
+      break;
+    default:
+      return fail("unknown discretization method");
+  }
   if (!std::isfinite(max_scaled_norm) || !(max_scaled_norm > 0))
     return fail("max_scaled_norm must be finite and > 0");
   if (!(taylor_warning_threshold >= 0))
     return fail("taylor_warning_threshold must be >= 0");
+  if (taylor_order < 1 || taylor_order > 30)
+    return fail("taylor_order must be in 1..30, got " + std::to_string(taylor_order));
+  if (!(taylor_error_tolerance >= 0)) return fail("taylor_error_tolerance must be >= 0");
   return true;
 }
 
 const char* ToString(DiscretizationOptions::Method method) {
   switch (method) {
-    case DiscretizationOptions::Method::kVanLoan:
+    case Method::kVanLoan:
       return "van-loan";
-    case DiscretizationOptions::Method::kTaylor1:
+    case Method::kTaylor1:
       return "taylor1";
+    case Method::kTaylor:
+      return "taylor";
+    case Method::kStructured:
+      return "structured";
+    case Method::kAuto:
+      return "auto";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& text, DiscretizationOptions::Method* method) {
-  if (text == "van-loan" || text == "auto") {
-    *method = DiscretizationOptions::Method::kVanLoan;
-  } else if (text == "taylor1") {
-    *method = DiscretizationOptions::Method::kTaylor1;
-  } else {
-    return false;
-  }
-  return true;
+  for (Method m : {Method::kAuto, Method::kVanLoan, Method::kStructured, Method::kTaylor,
+                   Method::kTaylor1})
+    if (text == ToString(m)) {
+      *method = m;
+      return true;
+    }
+  return false;
 }
 
-std::vector<std::string> DiscretizationMethodNames() { return {"auto", "van-loan", "taylor1"}; }
+std::vector<std::string> DiscretizationMethodNames() {
+  return {"auto", "van-loan", "structured", "taylor", "taylor1"};
+}
 
 const char* ToString(DiscretizationStatus status) {
   switch (status) {
@@ -101,18 +468,16 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& G, const Matrix& 
   if (Qc.rows() != G.cols() || Qc.cols() != G.cols())
     throw std::invalid_argument("Qc is " + SizeText(Qc) + " but G is " + SizeText(G) + "; Qc must be " +
                                 std::to_string(G.cols()) + " x " + std::to_string(G.cols()));
-  if (!std::isfinite(dt) || !(dt > 0))
-    throw std::invalid_argument("dt must be a finite number > 0, got " + Number(dt));
+  CheckStep(dt);
   RequireFinite(F, "F");
   RequireFinite(G, "G");
   RequireFinite(Qc, "Qc");
-  const double f_norm_dt = F.cwiseAbs().colwise().sum().maxCoeff() * dt;  // ||F||_1 dt
+  const double f_norm_dt = OneNorm(F) * dt;  // ||F||_1 dt
   if (!std::isfinite(f_norm_dt))
     throw std::invalid_argument("||F|| dt overflows (" + Number(dt) + " s step)");
 
   const auto start = Clock::now();
   DiscretizationResult result;
-  result.method = ToString(options.method);
 
   // W = G Qc G^T; a symmetric Qc gives an exactly symmetric W (a BLAS product need not be).
   const bool symmetric = IsExactlySymmetric(Qc);
@@ -124,38 +489,42 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& G, const Matrix& 
                               "not symmetric");
   }
 
-  if (options.method == DiscretizationOptions::Method::kTaylor1) {
-    result.Phi = Matrix::Identity(n, n) + dt * F;
-    result.Qd = dt * W;
-    if (f_norm_dt > options.taylor_warning_threshold)
+  Method method = options.method;
+  std::vector<std::vector<Index>> groups;
+  if (method == Method::kStructured || method == Method::kAuto)
+    groups = IndependentStateGroups(F, W);
+  if (method == Method::kAuto) method = (n >= 16) ? Method::kStructured : Method::kVanLoan;
+
+  const bool taylor = method == Method::kTaylor1 || method == Method::kTaylor;
+  if (taylor) {
+    const int order = method == Method::kTaylor1 ? 1 : options.taylor_order;
+    if (order == 1) {
+      result.Phi = Matrix::Identity(n, n) + dt * F;
+      result.Qd = dt * W;
+    } else {
+      TaylorSeries(F, W, dt, order, &result.Phi, &result.Qd);
+    }
+    result.method = order == 1 ? "taylor1" : "taylor" + std::to_string(order);
+    if (f_norm_dt > options.taylor_warning_threshold && order == 1)
       result.warnings.push_back("taylor1 is first order: ||F||_1 dt = " + Number(f_norm_dt) +
                                 " > " + Number(options.taylor_warning_threshold) +
                                 ", so Phi and Qd may be poor (use van-loan)");
+  } else if (method == Method::kStructured) {
+    result.method = "structured";
+    result.Phi = Matrix::Zero(n, n);
+    result.Qd = Matrix::Zero(n, n);
+    int squarings = 0, exps = 0;
+    for (const auto& g : groups)
+      exps += StructuredGroup(F, W, g, dt, options.max_scaled_norm, symmetric, &result.Phi,
+                              &result.Qd, &squarings);
+    result.squarings = squarings;
+    result.blocks = static_cast<int>(groups.size());
+    result.exponentials = exps;
   } else {
-    // Scaled step h = dt / 2^s with ||F||_1 h <= max_scaled_norm keeps exp(-F h) bounded.
-    int s = 0;
-    if (f_norm_dt > options.max_scaled_norm)
-      s = static_cast<int>(std::ceil(std::log2(f_norm_dt / options.max_scaled_norm)));
-    const double h = std::ldexp(dt, -s);
-    Matrix M = Matrix::Zero(2 * n, 2 * n);
-    M.topLeftCorner(n, n) = -h * F;
-    M.topRightCorner(n, n) = h * W;
-    M.bottomRightCorner(n, n) = h * F.transpose();
-    const Matrix E = M.exp();
-    // E = [[exp(-F h), exp(-F h) Qd(h)], [0, exp(F' h)]] (docs/discretization.md).
-    Matrix phi = E.bottomRightCorner(n, n).transpose();
-    Matrix qd = phi * E.topRightCorner(n, n);
-    // Doubling: Phi(2h) = Phi(h)^2, Qd(2h) = Phi(h) Qd(h) Phi(h)' + Qd(h).
-    Matrix tmp(n, n), phi2(n, n);
-    for (int k = 0; k < s; ++k) {
-      tmp.noalias() = phi * qd;
-      qd.noalias() += tmp * phi.transpose();
-      phi2.noalias() = phi * phi;
-      phi.swap(phi2);
-    }
-    result.squarings = s;
-    result.Phi = std::move(phi);
-    result.Qd = std::move(qd);
+    result.method = "van-loan";
+    result.squarings = DenseVanLoan(F, W, dt, options.max_scaled_norm, &result.Phi, &result.Qd);
+    result.blocks = 1;
+    result.exponentials = 1;
   }
 
   if (!result.Phi.allFinite() || !result.Qd.allFinite()) {
@@ -167,6 +536,23 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& G, const Matrix& 
     if (symmetric) Symmetrize(&result.Qd);
   }
   result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+
+  // A-posteriori error of a Taylor result: the distance to Van Loan (outside the timing).
+  if (taylor && options.estimate_error && result.status == DiscretizationStatus::kSuccess) {
+    Matrix phi_ref, qd_ref;
+    DenseVanLoan(F, W, dt, options.max_scaled_norm, &phi_ref, &qd_ref);
+    if (phi_ref.allFinite() && qd_ref.allFinite()) {
+      const double qn = qd_ref.norm();
+      result.phi_error = (result.Phi - phi_ref).norm() / phi_ref.norm();
+      result.qd_error = (result.Qd - qd_ref).norm() / (qn > 0 ? qn : 1.0);
+      const double worst = std::max(result.phi_error, result.qd_error);
+      if (worst > options.taylor_error_tolerance)
+        result.warnings.push_back(result.method + " is poor at this step: relative error " +
+                                  Number(result.phi_error) + " in Phi, " +
+                                  Number(result.qd_error) + " in Qd against van-loan (> " +
+                                  Number(options.taylor_error_tolerance) + ")");
+    }
+  }
   return result;
 }
 
@@ -177,6 +563,58 @@ DiscretizationResult Discretize(const Matrix& F, const Matrix& Qc, double dt,
     throw std::invalid_argument("Qc is " + SizeText(Qc) + " but F is " + SizeText(F) +
                                 " (without G, Qc must be n x n)");
   return Discretize(F, Matrix::Identity(F.rows(), F.rows()), Qc, dt, options);
+}
+
+DiscretizationResult Discretize(const LinearModel& model, double dt,
+                                const DiscretizationOptions& options) {
+  return Discretize(model.F, model.G, model.Qc, dt, options);
+}
+
+Matrix DiscretizeMeasurementNoise(const Matrix& R, double dt, MeasurementSampling sampling) {
+  if (R.rows() != R.cols()) throw std::invalid_argument("R must be square, but it is " + SizeText(R));
+  RequireFinite(R, "R");
+  CheckStep(dt);
+  return sampling == MeasurementSampling::kAverage ? Matrix(R / dt) : Matrix(R * dt);
+}
+
+Matrix DiscretizeMeasurementNoise(const std::function<Matrix(double)>& R, double t0, double t1,
+                                  MeasurementSampling sampling, int panels) {
+  if (!R) throw std::invalid_argument("R(t) is empty");
+  if (!std::isfinite(t0) || !std::isfinite(t1) || !(t1 > t0))
+    throw std::invalid_argument("need finite t0 < t1, got " + Number(t0) + ", " + Number(t1));
+  if (panels < 1) throw std::invalid_argument("panels must be >= 1");
+  // 3-point Gauss-Legendre on [-1, 1]: nodes 0, +-sqrt(3/5); weights 8/9, 5/9.
+  const double node = std::sqrt(0.6);
+  const double width = (t1 - t0) / panels;
+  Matrix sum;
+  for (int p = 0; p < panels; ++p) {
+    const double mid = t0 + (p + 0.5) * width;
+    for (const auto& [x, w] : {std::pair{-node, 5.0 / 9}, std::pair{0.0, 8.0 / 9},
+                               std::pair{node, 5.0 / 9}}) {
+      const Matrix r = R(mid + 0.5 * width * x);
+      if (sum.size() == 0) {
+        if (r.rows() != r.cols() || r.size() == 0)
+          throw std::invalid_argument("R(t) must be square and non-empty, got " + SizeText(r));
+        sum = Matrix::Zero(r.rows(), r.cols());
+      }
+      if (r.rows() != sum.rows() || r.cols() != sum.cols())
+        throw std::invalid_argument("R(t) changes size over the interval");
+      RequireFinite(r, "R(t)");
+      sum += (0.5 * width * w) * r;
+    }
+  }
+  const double dt = t1 - t0;
+  return DiscretizeMeasurementNoise(Matrix(sum / dt), dt, sampling);  // R-bar, eq. 4.138
+}
+
+DiscreteMeasurement DiscretizeMeasurement(const LinearModel& model, double dt,
+                                          MeasurementSampling sampling) {
+  DiscreteMeasurement out;
+  out.H = model.H;
+  out.R = model.R.size() ? DiscretizeMeasurementNoise(model.R, dt, sampling)
+                         : Matrix(model.R.rows(), model.R.cols());
+  if (model.R.size() == 0) CheckStep(dt);
+  return out;
 }
 
 }  // namespace covprop

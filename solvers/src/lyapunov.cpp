@@ -14,6 +14,7 @@
 
 #include "covprop/core/extended_precision.hpp"
 #include "covprop/core/validation.hpp"
+#include "covprop/solvers/block_triangular.hpp"
 #include "covprop/solvers/internal/bartels_stewart.hpp"
 #include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/hammarling.hpp"
@@ -24,6 +25,13 @@
 namespace covprop {
 
 using Eigen::Index;
+
+namespace {
+// The auto rule for the block-triangular method: n at least this, more than one BTF block and
+// an estimated block cost below this fraction of dense Bartels-Stewart (docs/block-triangular.md).
+constexpr Index kAutoBlockMinSize = 32;
+constexpr double kAutoBlockRatio = 0.25;
+}  // namespace
 
 // ---- names ---------------------------------------------------------------------------------
 
@@ -39,6 +47,7 @@ const char* ToString(LyapunovMethod method) {
     case LyapunovMethod::kSmith: return "smith";
     case LyapunovMethod::kDoubling: return "doubling";
     case LyapunovMethod::kSign: return "sign";
+    case LyapunovMethod::kBlockTriangular: return "block-triangular";
   }
   return "unknown";
 }
@@ -63,14 +72,16 @@ bool FromString(const std::string& text, EquationKind* kind) {
 bool FromString(const std::string& text, LyapunovMethod* method) {
   for (LyapunovMethod m : {LyapunovMethod::kAuto, LyapunovMethod::kBartelsStewart,
                            LyapunovMethod::kHammarling, LyapunovMethod::kSmith,
-                           LyapunovMethod::kDoubling, LyapunovMethod::kSign}) {
+                           LyapunovMethod::kDoubling, LyapunovMethod::kSign,
+                           LyapunovMethod::kBlockTriangular}) {
     if (text == ToString(m)) return *method = m, true;
   }
   return false;
 }
 
 std::vector<std::string> LyapunovMethodNames() {
-  return {"auto", "bartels-stewart", "hammarling", "smith", "doubling", "sign"};
+  return {"auto", "bartels-stewart", "hammarling", "smith", "doubling", "sign",
+          "block-triangular"};
 }
 
 bool LyapunovOptions::IsValid(std::string* error) const {
@@ -244,8 +255,16 @@ struct LyapunovSolver::Impl {
 
   bool IsContinuous() const { return kind == EquationKind::kContinuous; }
 
+  // What kAuto means for this A (chosen in Analyze: block-triangular when the structure pays).
+  LyapunovMethod auto_method = LyapunovMethod::kBartelsStewart;
+  BlockStructure block_structure;  // valid when have_block_structure
+  bool have_block_structure = false;
+  // Residual computed by the block solver (sparse A); invalid after a refinement correction.
+  double block_residual = 0.0;
+  bool block_residual_valid = false;
+
   LyapunovMethod Resolve(LyapunovMethod m) const {
-    return m == LyapunovMethod::kAuto ? LyapunovMethod::kBartelsStewart : m;
+    return m == LyapunovMethod::kAuto ? auto_method : m;
   }
 
   bool NeedsSchurVectors(LyapunovMethod m) const {
@@ -271,6 +290,8 @@ void LyapunovSolver::Impl::Analyze() {
   analysis.kind = kind;
   analysis.n = static_cast<int>(n);
   analysis.generalized = generalized;
+  auto_method = LyapunovMethod::kBartelsStewart;
+  have_block_structure = false;
   analysis.method = Resolve(options.method);
   analysis.is_covariance = false;  // only a successful solve can make P a covariance
   analysis_status = SolveStatus::kSuccess;
@@ -306,7 +327,33 @@ void LyapunovSolver::Impl::Analyze() {
   }
 
   std::string error;
-  if (IsUpperTriangular(Ahat)) {
+  // Block-triangular structure (BTF): the auto rule of docs/block-triangular.md.
+  bool use_blocks = false;
+  if (!generalized && (options.method == LyapunovMethod::kAuto ||
+                       options.method == LyapunovMethod::kBlockTriangular)) {
+    block_structure = AnalyzeBlockStructure(Ahat);
+    have_block_structure = true;
+    if (options.method == LyapunovMethod::kBlockTriangular) {
+      use_blocks = true;
+    } else if (n >= kAutoBlockMinSize && block_structure.num_blocks() > 1) {
+      const double dense_flops = 25.0 * static_cast<double>(n) * n * n;
+      use_blocks = EstimateBlockSolverFlops(block_structure, Ahat) < kAutoBlockRatio * dense_flops;
+    }
+    if (use_blocks && options.method == LyapunovMethod::kAuto)
+      auto_method = LyapunovMethod::kBlockTriangular;
+    analysis.method = Resolve(options.method);
+  }
+  if (use_blocks) {
+    if (!BlockEigenvalues(Ahat, block_structure, &schur.eigenvalues, &error)) {
+      analysis_status = SolveStatus::kNumericalFailure;
+      analysis.status = analysis_status;
+      analysis.message = "Schur decomposition failed: " + error;
+      return;
+    }
+    schur.T.resize(0, 0);
+    schur.U.resize(0, 0);
+    have_schur_vectors = false;
+  } else if (IsUpperTriangular(Ahat)) {
     triangular_input = true;
     schur.T = Ahat;
     schur.U.resize(0, 0);
@@ -490,6 +537,28 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
       }
       return SolveStatus::kSuccess;
     }
+    case LyapunovMethod::kBlockTriangular: {
+      if (generalized) {
+        *message = "the block-triangular method does not take an E matrix";
+        return SolveStatus::kNotApplicable;
+      }
+      if (!symmetric) {
+        *message = "the block-triangular method needs a symmetric Q";
+        return SolveStatus::kNotApplicable;
+      }
+      BlockTriangularOptions bo;
+      bo.singularity_tolerance = options.singularity_tolerance;
+      const LyapunovSummary bs = SolveLyapunovBlockTriangular(
+          kind, Ahat, Qhat, P, bo, have_block_structure ? &block_structure : nullptr);
+      warnings->insert(warnings->end(), bs.warnings.begin(), bs.warnings.end());
+      if (bs.status != SolveStatus::kSuccess) {
+        *message = bs.message;
+        return bs.status;
+      }
+      block_residual = bs.relative_residual;
+      block_residual_valid = true;
+      return SolveStatus::kSuccess;
+    }
   }
   *message = "unknown method";
   return SolveStatus::kNumericalFailure;
@@ -521,17 +590,22 @@ void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool s
         SolveStatus::kSuccess)
       break;
     summary.iterations += iterations;
+    block_residual_valid = false;
     *P += D;
-    if (symmetric) *P = 0.5 * (*P + P->transpose());
+    if (symmetric) *P = (0.5 * (*P + P->transpose())).eval();  // eval: no aliasing
     ++summary.refinement_steps;
     if (D.norm() <= std::numeric_limits<double>::epsilon() * P->norm()) break;
   }
 }
 
 void LyapunovSolver::Impl::Finish(const Matrix& Q, const Matrix& P, Clock::time_point start) {
-  summary.relative_residual = RelativeResidual(kind, A, Q, P, generalized ? &E : nullptr);
+  const bool block = summary.method == LyapunovMethod::kBlockTriangular;
+  summary.relative_residual = block && block_residual_valid
+                                  ? block_residual
+                                  : RelativeResidual(kind, A, Q, P, generalized ? &E : nullptr);
   int want = options.estimate_condition;
-  if (want < 0) want = n <= options.condition_auto_limit ? 1 : 0;
+  // The estimate needs a dense Schur form: automatic only for the dense methods.
+  if (want < 0) want = (!block && n <= options.condition_auto_limit) ? 1 : 0;
   if (want == 1 && n > 0) {
     // The estimate works in the Schur basis; iterative methods may not have one yet.
     std::string error;
@@ -554,6 +628,11 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   const auto start = Clock::now();
   summary = analysis;
   summary.method = Resolve(method);
+  block_residual_valid = false;
+  // auto falls back to dense Bartels-Stewart where the block method does not apply.
+  if (method == LyapunovMethod::kAuto && summary.method == LyapunovMethod::kBlockTriangular &&
+      !IsExactlySymmetric(Q))
+    summary.method = LyapunovMethod::kBartelsStewart;
   if (analysis_status != SolveStatus::kSuccess) {
     last_status = analysis_status;
     summary.seconds = compute_seconds;
@@ -569,16 +648,14 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   // PSD test: a Cholesky factorization (blocked, level 3) of Q + delta I with a rounding-level
   // shift succeeds iff Q has no eigenvalue below about -delta. Exactly singular PSD matrices
   // (G Q G^T of low rank, the common case) pass; an unpivoted LDL^T would be slower and its
-  // info() flags zero pivots.
+  // info() flags zero pivots. Done per connected component of Q's graph (the same answer: Q is
+  // block diagonal after a permutation), so a sparse Q costs no O(n^3).
   bool q_psd = false;
   if (symmetric) {
     const double delta =
         64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() *
         Q.cwiseAbs().colwise().sum().maxCoeff();
-    Matrix shifted = Q;
-    shifted.diagonal().array() += delta;
-    Eigen::LLT<Eigen::Ref<Matrix>> llt(shifted);
-    q_psd = n == 0 || llt.info() == Eigen::Success;
+    q_psd = n == 0 || IsPositiveSemidefiniteByComponents(Q, delta);
   }
   summary.is_covariance = summary.stable && symmetric && q_psd;
   if (symmetric && !q_psd)

@@ -4,7 +4,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "covprop/core/block_sparse.hpp"
 #include "covprop/core/validation.hpp"
+#include "covprop/solvers/block_propagation.hpp"
 
 namespace covprop {
 
@@ -18,7 +20,22 @@ const char* ToString(PropagationStatus status) {
   return "unknown";
 }
 
-PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps) {
+const char* ToString(PropagationMethod method) {
+  switch (method) {
+    case PropagationMethod::kAuto:
+      return "auto";
+    case PropagationMethod::kDense:
+      return "dense";
+    case PropagationMethod::kBlockSparse:
+      return "block-sparse";
+  }
+  return "unknown";
+}
+
+namespace {
+
+PropagationSummary PropagateDense(const Matrix& Phi, const Matrix& Qd, Matrix* P,
+                                  long long steps) {
   if (!P) throw std::invalid_argument("Propagate: P must not be null");
   if (Phi.rows() != Phi.cols())
     throw std::invalid_argument("Phi must be square, but it is " + SizeText(Phi));
@@ -75,6 +92,47 @@ PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, lon
     summary.relative_asymmetry = (s - s.transpose()).norm() / s.norm();
   }
   return summary;
+}
+
+}  // namespace
+
+PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps) {
+  return Propagate(Phi, Qd, P, steps, PropagationOptions{});
+}
+
+PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps,
+                             const PropagationOptions& options) {
+  if (options.method == PropagationMethod::kDense) return PropagateDense(Phi, Qd, P, steps);
+  // The dense path validates everything; reuse its checks by running it for zero steps.
+  PropagationSummary check = PropagateDense(Phi, Qd, P, 0);
+  if (!options.block_sizes.empty()) {
+    Eigen::Index total = 0;
+    for (Eigen::Index s : options.block_sizes) {
+      if (s < 0) throw std::invalid_argument("block_sizes: a block size is negative");
+      total += s;
+    }
+    if (total != Phi.rows())
+      throw std::invalid_argument("block_sizes sum to " + std::to_string(total) +
+                                  " but Phi is " + SizeText(Phi));
+  }
+  if (!check.symmetric) {
+    if (options.method == PropagationMethod::kBlockSparse)
+      throw std::invalid_argument("the block-sparse kernel needs an exactly symmetric P0 and Qd");
+    return PropagateDense(Phi, Qd, P, steps);
+  }
+  const BlockPartition part = options.block_sizes.empty() ? DetectPartition(Phi)
+                                                          : BlockPartition(options.block_sizes);
+  BlockPropagatorOptions kernel_options;
+  kernel_options.parallel = options.parallel;
+  BlockPropagator kernel(
+      BlockSparseMatrix::FromDense(Phi, part),
+      BlockSparseMatrix::FromDense(Qd, part, BlockSparseMatrix::Storage::kSymmetricUpper),
+      kernel_options);
+  const double dense_flops = 4.0 * static_cast<double>(Phi.rows()) *
+                             static_cast<double>(Phi.rows()) * static_cast<double>(Phi.rows());
+  if (options.method == PropagationMethod::kAuto && kernel.FlopsPerStep() > 0.5 * dense_flops)
+    return PropagateDense(Phi, Qd, P, steps);
+  return kernel.Propagate(P, steps);
 }
 
 }  // namespace covprop

@@ -22,10 +22,15 @@ class InputError : public std::runtime_error {
 
  private:
   static std::string Format(const std::string& file, long line, const std::string& problem) {
+    // Appended piece by piece: GCC 12 warns (-Wrestrict, a false positive) on `s += ":" + ...`.
     std::string s = file;
-    if (line > 0) s += ":" + std::to_string(line);
-    if (!s.empty()) s += ": ";
-    return s + problem;
+    if (line > 0) {
+      s.push_back(':');
+      s.append(std::to_string(line));
+    }
+    if (!s.empty()) s.append(": ");
+    s.append(problem);
+    return s;
   }
   std::string file_;
   long line_ = 0;

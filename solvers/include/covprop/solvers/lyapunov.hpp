@@ -28,6 +28,9 @@ enum class LyapunovMethod {
   kSmith,           ///< fixed-point iteration P <- A P A^T + Q (continuous: after a Cayley transform)
   kDoubling,        ///< squared Smith: A <- A^2, Q <- Q + A Q A^T (continuous: after a Cayley transform)
   kSign,            ///< Newton iteration for the matrix sign function (stable continuous only)
+  /// BTF permutation to block upper triangular form, block back-substitution with small
+  /// Sylvester / Stein-Sylvester solves (block_triangular.hpp); symmetric Q, no E.
+  kBlockTriangular,
 };
 
 /// Outcome of a solve. Programmer errors (bad dimensions, invalid options) throw instead.
@@ -45,7 +48,7 @@ const char* ToString(SolveStatus status);
 /// Parses "continuous"/"discrete"; false on anything else.
 bool FromString(const std::string& text, EquationKind* kind);
 /// Parses a method name as printed by ToString ("auto", "bartels-stewart", "hammarling",
-/// "smith", "doubling", "sign"); false on anything else.
+/// "smith", "doubling", "sign", "block-triangular"); false on anything else.
 bool FromString(const std::string& text, LyapunovMethod* method);
 /// All method names, for help texts.
 std::vector<std::string> LyapunovMethodNames();

@@ -32,6 +32,28 @@ struct PropagationSummary {
   /// \f$\|P - P^T\|_F / \|P\|_F\f$ of the returned P (0 for P = 0).
   double relative_asymmetry = 0.0;
   std::vector<std::string> warnings;
+  /// Kernel that ran: "dense" or "block-sparse".
+  std::string method = "dense";
+  /// The block partition the block-sparse kernel used (empty for the dense kernel).
+  std::vector<Eigen::Index> block_sizes;
+};
+
+/// Which kernel Propagate() uses.
+enum class PropagationMethod {
+  kAuto,         ///< block-sparse when P0 and Qd are exactly symmetric and the detected
+                 ///< structure saves at least half the dense flops; dense otherwise
+  kDense,        ///< the dense reference (two n x n products per step)
+  kBlockSparse,  ///< always the block-sparse kernel (needs exactly symmetric P0 and Qd)
+};
+const char* ToString(PropagationMethod method);
+
+/// Settings of Propagate(); the defaults pick the fastest exact kernel.
+struct PropagationOptions {
+  PropagationMethod method = PropagationMethod::kAuto;
+  /// Partition for the block-sparse kernel; empty: DetectPartition(Phi) (block_sparse.hpp).
+  std::vector<Eigen::Index> block_sizes;
+  /// TBB parallelism over block rows for large n (same result with any thread count).
+  bool parallel = true;
 };
 
 /// Applies \f$P \leftarrow \Phi P \Phi^T + Q_d\f$ `steps` times, in place.
@@ -45,5 +67,12 @@ struct PropagationSummary {
 /// Requirements (else std::invalid_argument): Phi n x n with n >= 1, Qd and *P n x n, all
 /// entries finite, steps >= 0, P not null. steps = 0 leaves P unchanged.
 PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps);
+
+/// As above with a choice of kernel. The block-sparse kernel (block_propagation.hpp) gives the
+/// dense result to rounding (~1e-15 relative) and keeps P exactly symmetric. Throws
+/// std::invalid_argument as above, for block_sizes not summing to n, and for kBlockSparse with
+/// a P0 or Qd that is not exactly symmetric.
+PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps,
+                             const PropagationOptions& options);
 
 }  // namespace covprop

@@ -1,0 +1,10 @@
+# Dryden turbulence, type dryden_longitudinal (Problem 4.4; docs/shaping-filters.md for the spectra).
+name: dryden_longitudinal
+description: Dryden turbulence at 50 m/s airspeed with a 533 m length scale
+blocks:
+  - name: gust
+    type: dryden_longitudinal
+    sigma: 1.5                 # turbulence intensity, m/s
+    length_scale: 533.0        # m
+    airspeed: 50.0             # m/s
+    units: m/s

@@ -1,0 +1,4 @@
+name: x
+blocks:
+  - name: a
+    type: nonexistent

@@ -1,0 +1,152 @@
+#pragma once
+/// \file
+/// Structure-exploiting steady-state covariance for block-triangular (after permutation)
+/// dynamics, and the partial steady state of models whose unstable parts are decoupled.
+///
+/// The state is permuted symmetrically, \f$\tilde A = \Pi A \Pi^T\f$, so that \f$\tilde A\f$ is
+/// block upper triangular with irreducible diagonal blocks (the strongly connected components
+/// of the graph of A, SuiteSparse BTF). Then block \f$(i,j)\f$, \f$i \le j\f$, of
+/// \f$\tilde P = \Pi P \Pi^T\f$ satisfies
+///
+///   continuous (\f$F P + P F^T + Q = 0\f$):
+///   \f$A_{ii} P_{ij} + P_{ij} A_{jj}^T = -\bigl(Q_{ij} + \sum_{k>i} A_{ik} P_{kj}
+///       + \sum_{l>j} P_{il} A_{jl}^T\bigr)\f$ (a Sylvester equation),
+///
+///   discrete (\f$P = A P A^T + Q\f$):
+///   \f$A_{ii} P_{ij} A_{jj}^T - P_{ij} = -\bigl(Q_{ij} + \sum_{(k,l) \ne (i,j),\,k \ge i,\,
+///       l \ge j} A_{ik} P_{kl} A_{jl}^T\bigr)\f$ (a Stein–Sylvester equation),
+///
+/// solved by block back-substitution from the last block up, each diagonal block in its own
+/// real Schur basis. Blocks of P with no forcing (zero Q coupling and no path from a forced
+/// block) are exactly zero and never formed. Independent blocks are solved in parallel (TBB);
+/// the result does not depend on the number of threads (every block is summed in a fixed
+/// order). Math and the rules below: docs/block-triangular.md.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "covprop/core/types.hpp"
+#include "covprop/solvers/lyapunov.hpp"
+
+namespace covprop {
+
+/// Options of the block-triangular solver.
+struct BlockTriangularOptions {
+  /// Relative tolerance of the uniqueness / stability test of a pair of diagonal blocks, as in
+  /// LyapunovOptions::singularity_tolerance; 0 means the default 64 n eps.
+  double singularity_tolerance = 0.0;
+  /// Worker threads: 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k.
+  int num_threads = 0;
+  /// Compute LyapunovSummary::relative_residual (exploits the sparsity of A: about
+  /// 2 nnz(A) n flops). Off: the residual is reported as NaN.
+  bool compute_residual = true;
+
+  /// True when the options are consistent; otherwise false and a one-line reason.
+  bool IsValid(std::string* error) const;
+};
+
+/// Symmetric block upper triangular permutation of a square matrix.
+struct BlockStructure {
+  int n = 0;
+  /// permutation[k] = original index of the state in position k of the permuted order.
+  std::vector<int> permutation;
+  /// Block b occupies permuted positions block_start[b] .. block_start[b+1]-1
+  /// (size num_blocks()+1). Block b is driven only by blocks c >= b.
+  std::vector<int> block_start;
+  /// block_of_state[s] = block of original state s.
+  std::vector<int> block_of_state;
+
+  int num_blocks() const { return static_cast<int>(block_start.size()) - 1; }
+  int BlockSize(int b) const { return block_start[b + 1] - block_start[b]; }
+  /// Largest diagonal block.
+  int MaxBlockSize() const;
+};
+
+/// Finds the blocks with SuiteSparse BTF (strongly connected components of the graph with an
+/// edge i -> j for every exactly nonzero A(i,j), i != j). Throws std::invalid_argument when A
+/// is not square.
+BlockStructure AnalyzeBlockStructure(const Matrix& A);
+
+/// Eigenvalues of A from the real Schur forms of its diagonal blocks (in block order:
+/// eigenvalues->segment(block_start[b], size) belongs to block b). False and a one-line error
+/// when a Schur decomposition fails.
+bool BlockEigenvalues(const Matrix& A, const BlockStructure& structure, ComplexVector* eigenvalues,
+                      std::string* error);
+
+/// PSD test of a symmetric Q that exploits its sparsity: Q + delta I is positive definite iff
+/// every principal block of a connected component of Q's graph is, so each component gets its
+/// own (shifted) Cholesky factorization (a diagonal Q costs O(n^2) for the scan).
+/// delta < 0 means the solvers' rounding-level default 64 n eps ||Q||_1.
+bool IsPositiveSemidefiniteByComponents(const Matrix& Q, double delta = -1.0);
+
+/// Estimated flops of the block solver for this structure against dense Bartels–Stewart
+/// (about 25 n^3); the `auto` rule of LyapunovSolver uses it (docs/block-triangular.md).
+double EstimateBlockSolverFlops(const BlockStructure& structure, const Matrix& A);
+
+/// Solves the full equation by block back-substitution (same equation and conventions as
+/// SolveLyapunov; P is the unique solution, stable or not). Q must be symmetric.
+/// Returns a LyapunovSummary with method kBlockTriangular; status kNoUniqueSolution (pairs in
+/// offending_eigenvalues) when some l_i + l_j ~ 0 (l_i l_j ~ 1), kNotApplicable for a
+/// non-symmetric Q. Dimension mismatches and non-finite input throw std::invalid_argument.
+/// If structure is given it is used (it must come from AnalyzeBlockStructure(A)).
+LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
+                                             const Matrix& Q, Matrix* P,
+                                             const BlockTriangularOptions& options = {},
+                                             const BlockStructure* structure = nullptr);
+
+/// Result of PartialSteadyState.
+struct PartialSteadyStateResult {
+  /// kSuccess whenever the analysis ran (even if no state has a steady state);
+  /// kNumericalFailure on a failed Schur decomposition or non-finite intermediate;
+  /// kNotApplicable for a non-symmetric Q.
+  SolveStatus status = SolveStatus::kSuccess;
+  std::string message;
+  /// Original indices (ascending) of the states whose variance has a steady state.
+  std::vector<int> steady_states;
+  /// Original indices (ascending) of the states without one (the complement).
+  std::vector<int> unsteady_states;
+  /// The steady-state covariance restricted to steady_states (rows/columns in that order):
+  /// P_steady(a, b) = P(steady_states[a], steady_states[b]).
+  Matrix P_steady;
+  /// n x n in the original order: every entry that has a steady state (all of
+  /// steady_states x steady_states, plus determined cross-covariances such as P12 in seed
+  /// Example 4.8), quiet NaN where the entry has none.
+  Matrix P;
+  /// determined(r, c) == true iff P(r, c) has a steady state (symmetric).
+  Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic> determined;
+  /// Relative residual of the equations restricted to the determined entries:
+  /// ||R restricted||_F / (norm terms of CONTRACTS.md restricted to those entries).
+  double relative_residual = 0.0;
+  /// Eigenvalues of A, in the original order of the diagonal blocks' states.
+  ComplexVector eigenvalues;
+  BlockStructure structure;
+  std::vector<std::string> warnings;
+  /// true when every state has a steady state (P is then the full steady-state solution).
+  bool complete() const { return unsteady_states.empty(); }
+};
+
+/// Partial steady state of \f$\dot x = F x + w\f$ (continuous, \f$E[w w^T] = Q \delta\f$) or
+/// \f$x_k = A x_{k-1} + w_{k-1}\f$ (discrete, \f$E[w w^T] = Q\f$): which entries of
+/// \f$P(t)\f$ converge, for every initial covariance, to a limit, and that limit.
+///
+/// Rule (structural, on the BTF blocks; i <= j):
+///   block P_ij has a steady state iff
+///   (a) the pair operator is stable: Re(l_a + l_b) < 0 (continuous) or |l_a l_b| < 1
+///       (discrete) for all eigenvalues l_a of A_ii and l_b of A_jj (with the relative margin
+///       singularity_tolerance), and
+///   (b) every block of P that enters its forcing with a nonzero coefficient has one
+///       (continuous: P_kj with A_ik != 0, k > i, and P_il with A_jl != 0, l > j; discrete:
+///       P_kl with A_ik != 0, A_jl != 0, (k,l) != (i,j)).
+/// A state has a steady state iff its diagonal block P_ii has one. All of
+/// steady_states x steady_states is then determined. Cross blocks between a steady and an
+/// unsteady state may be determined too (Example 4.8: P12 with x1 at eigenvalue -1 driven by
+/// the stable x2). The determined blocks are solved exactly as in SolveLyapunovBlockTriangular.
+/// Q must be symmetric (PSD for a covariance). Dimension mismatches and non-finite input
+/// throw std::invalid_argument.
+PartialSteadyStateResult PartialSteadyState(EquationKind kind, const Matrix& A,
+                                            const Matrix& Q,
+                                            const BlockTriangularOptions& options = {});
+
+}  // namespace covprop

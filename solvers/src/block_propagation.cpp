@@ -1,0 +1,576 @@
+#include "covprop/solvers/block_propagation.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "covprop/core/validation.hpp"
+
+namespace covprop {
+namespace {
+
+using CMap = Eigen::Map<const Matrix, 0, Eigen::OuterStride<>>;
+using MMap = Eigen::Map<Matrix, 0, Eigen::OuterStride<>>;
+using CMap3 = Eigen::Map<const Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
+using MMap3 = Eigen::Map<Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
+
+/// dst += op(A) op(B), with a fixed-size path for 3 x 3 x 3 (sensor triads), where Eigen's
+/// dynamic path would pay call overhead for 27 multiply-adds.
+void AddProduct(double* dst, Eigen::Index ldd, Eigen::Index m, Eigen::Index n, const double* a,
+                Eigen::Index lda, bool ta, const double* b, Eigen::Index ldb, bool tb,
+                Eigen::Index k) {
+  if (m == 3 && n == 3 && k == 3) {
+    MMap3 D(dst, Eigen::OuterStride<>(ldd));
+    const CMap3 A(a, Eigen::OuterStride<>(lda));
+    const CMap3 B(b, Eigen::OuterStride<>(ldb));
+    if (!ta && !tb) D.noalias() += A * B;
+    if (!ta && tb) D.noalias() += A * B.transpose();
+    if (ta && !tb) D.noalias() += A.transpose() * B;
+    if (ta && tb) D.noalias() += A.transpose() * B.transpose();
+    return;
+  }
+  MMap D(dst, m, n, Eigen::OuterStride<>(ldd));
+  const CMap A(a, ta ? k : m, ta ? m : k, Eigen::OuterStride<>(lda));
+  const CMap B(b, tb ? n : k, tb ? k : n, Eigen::OuterStride<>(ldb));
+  if (!ta && !tb) D.noalias() += A * B;
+  if (!ta && tb) D.noalias() += A * B.transpose();
+  if (ta && !tb) D.noalias() += A.transpose() * B;
+  if (ta && tb) D.noalias() += A.transpose() * B.transpose();
+}
+
+BlockKind Classify(const Eigen::Ref<const Matrix>& b) {
+  bool zero = true, offdiag_zero = b.rows() == b.cols(), ones = offdiag_zero;
+  for (Eigen::Index j = 0; j < b.cols(); ++j)
+    for (Eigen::Index i = 0; i < b.rows(); ++i) {
+      const double v = b(i, j);
+      if (v != 0.0) zero = false;
+      if (i != j && v != 0.0) offdiag_zero = false;
+      if (i == j && v != 1.0) ones = false;
+    }
+  if (zero) return BlockKind::kZero;
+  if (offdiag_zero) return ones ? BlockKind::kIdentity : BlockKind::kDiagonal;
+  return BlockKind::kDense;
+}
+
+}  // namespace
+
+BlockPropagator::BlockPropagator(const BlockSparseMatrix& Phi, const BlockSparseMatrix& Qd,
+                                 const BlockPropagatorOptions& options) {
+  Prepare(Phi, Qd, options);
+}
+
+void BlockPropagator::Prepare(const BlockSparseMatrix& Phi, const BlockSparseMatrix& Qd,
+                              const BlockPropagatorOptions& options) {
+  if (options.max_block < 1)
+    throw std::invalid_argument("BlockPropagator: max_block must be >= 1, got " +
+                                std::to_string(options.max_block));
+  if (Phi.symmetric())
+    throw std::invalid_argument("BlockPropagator: Phi must have general storage");
+  if (Phi.partition() != Qd.partition())
+    throw std::invalid_argument("BlockPropagator: Phi is on partition " +
+                                Phi.partition().ToString() + " but Qd on " +
+                                Qd.partition().ToString());
+  if (Phi.rows() == 0) throw std::invalid_argument("BlockPropagator: Phi is empty (0 x 0)");
+  if (!Phi.AllFinite()) throw std::invalid_argument("Phi has a non-finite entry");
+  if (!Qd.AllFinite()) throw std::invalid_argument("Qd has a non-finite entry");
+  n_ = 0;  // not prepared until the end (exception safety of prepared())
+  options_ = options;
+  user_part_ = Phi.partition();
+  const Eigen::Index n = Phi.rows();
+
+  // Refined partition: split large blocks evenly into pieces of at most max_block.
+  std::vector<Eigen::Index> sizes;
+  for (Eigen::Index s : user_part_.sizes()) {
+    if (s == 0) continue;
+    const Eigen::Index pieces = (s + options.max_block - 1) / options.max_block;
+    for (Eigen::Index p = 0; p < pieces; ++p)
+      sizes.push_back(s / pieces + (p < s % pieces ? 1 : 0));
+  }
+  part_ = BlockPartition(std::move(sizes));
+  const Eigen::Index nb = part_.num_blocks();
+
+  phi_dense_ = Phi.ToDense();
+  qd_dense_ = Qd.ToDense();
+  if (!Qd.symmetric()) {  // general storage: the upper triangle is the truth
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index i = j + 1; i < n; ++i) qd_dense_(i, j) = qd_dense_(j, i);
+  }
+  phi_diag_ = phi_dense_.diagonal();
+
+  // Non-zero blocks of Phi (all) and Qd (upper), classified exactly on the refined partition.
+  phi_.clear();
+  qd_.clear();
+  phi_row_.assign(static_cast<size_t>(nb) + 1, 0);
+  qd_row_.assign(static_cast<size_t>(nb) + 1, 0);
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    for (Eigen::Index j = 0; j < nb; ++j) {
+      const auto make = [&](const Matrix& M) {
+        KBlock b;
+        b.row = i;
+        b.col = j;
+        b.kind = Classify(M.block(part_.offset(i), part_.offset(j), part_.size(i), part_.size(j)));
+        b.ld = M.rows();
+        if (b.kind == BlockKind::kDense) {
+          b.data = M.data() + part_.offset(j) * M.rows() + part_.offset(i);
+        } else {
+          b.data = nullptr;  // identity or diagonal: the diagonal is read from the dense copy
+        }
+        return b;
+      };
+      KBlock p = make(phi_dense_);
+      if (p.kind != BlockKind::kZero) phi_.push_back(p);
+      if (j >= i) {
+        KBlock q = make(qd_dense_);
+        if (q.kind != BlockKind::kZero) qd_.push_back(q);
+      }
+    }
+    phi_row_[static_cast<size_t>(i) + 1] = static_cast<Eigen::Index>(phi_.size());
+    qd_row_[static_cast<size_t>(i) + 1] = static_cast<Eigen::Index>(qd_.size());
+  }
+  // Diagonal and identity blocks off the block diagonal need their own diagonal vector (the
+  // dense copy holds it on the block's own diagonal): point data at the block's (0, 0) entry,
+  // entry t is then data[t * (ld + 1)].
+  for (KBlock& b : phi_)
+    if (b.kind == BlockKind::kDiagonal)
+      b.data = phi_dense_.data() + part_.offset(b.col) * n + part_.offset(b.row);
+  for (KBlock& b : qd_)
+    if (b.kind == BlockKind::kDiagonal)
+      b.data = qd_dense_.data() + part_.offset(b.col) * n + part_.offset(b.row);
+
+  // A "diagonal-only" block row has a single Phi block, on the block diagonal, identity or
+  // diagonal (a sensor with its own scalar dynamics). For rows i and j both diagonal-only,
+  // P+_ij = D_i P_ij D_j + Qd_ij elementwise: no W needed ("fused" output tasks).
+  diag_only_.assign(static_cast<size_t>(nb), 0);
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    const Eigen::Index first = phi_row_[static_cast<size_t>(i)];
+    if (phi_row_[static_cast<size_t>(i) + 1] - first != 1) continue;
+    const KBlock& b = phi_[static_cast<size_t>(first)];
+    if (b.col == i && (b.kind == BlockKind::kIdentity || b.kind == BlockKind::kDiagonal))
+      diag_only_[static_cast<size_t>(i)] = 1;
+  }
+  // Output tasks (i, j >= i); W_il is needed for l in row j of Phi for every non-fused (i, j).
+  w_tasks_.clear();
+  o_tasks_.clear();
+  fused_.clear();
+  std::vector<unsigned char> need(static_cast<size_t>(nb * nb), 0);
+  for (Eigen::Index i = 0; i < nb; ++i)
+    for (Eigen::Index j = i; j < nb; ++j) {
+      o_tasks_.push_back({i, j});
+      const bool fused = diag_only_[static_cast<size_t>(i)] && diag_only_[static_cast<size_t>(j)];
+      fused_.push_back(fused ? 1 : 0);
+      if (fused) continue;
+      for (Eigen::Index t = phi_row_[static_cast<size_t>(j)];
+           t < phi_row_[static_cast<size_t>(j) + 1]; ++t)
+        need[static_cast<size_t>(i * nb + phi_[static_cast<size_t>(t)].col)] = 1;
+    }
+  for (Eigen::Index i = 0; i < nb; ++i) {
+    if (phi_row_[static_cast<size_t>(i)] == phi_row_[static_cast<size_t>(i) + 1])
+      continue;  // row i of Phi is zero: W_i. = 0 is never formed (w_nz_ stays 0)
+    for (Eigen::Index l = 0; l < nb; ++l)
+      if (need[static_cast<size_t>(i * nb + l)]) w_tasks_.push_back({i, l});
+  }
+
+  user_of_.resize(static_cast<size_t>(nb));
+  for (Eigen::Index b = 0; b < nb; ++b)
+    user_of_[static_cast<size_t>(b)] = user_part_.BlockOf(part_.offset(b));
+  closed_pattern_.clear();
+  work_.setZero(n, n);
+  next_.setZero(n, n);
+  w_nz_.assign(static_cast<size_t>(nb * nb), 0);
+  p_mask_.assign(static_cast<size_t>(nb * nb), 1);
+  use_mask_ = false;
+  task_ok_.assign(o_tasks_.size(), 1);
+
+  // Cost model (dense P): multiply-adds count 2 flops, scalings 1.
+  double flops = 0.0, bytes = 0.0;
+  auto sz = [&](Eigen::Index b) { return static_cast<double>(part_.size(b)); };
+  for (const auto& [i, l] : w_tasks_) {
+    for (Eigen::Index t = phi_row_[static_cast<size_t>(i)];
+         t < phi_row_[static_cast<size_t>(i) + 1]; ++t) {
+      const KBlock& b = phi_[static_cast<size_t>(t)];
+      flops += (b.kind == BlockKind::kDense ? 2.0 * sz(b.col) : 1.0) * sz(i) * sz(l);
+    }
+  }
+  for (size_t task = 0; task < o_tasks_.size(); ++task) {
+    const auto [i, j] = o_tasks_[task];
+    bytes += 8.0 * sz(i) * sz(j) * 2.0;  // P read once, P+ written once (upper blocks)
+    if (fused_[task]) {
+      flops += 2.0 * sz(i) * sz(j);
+      continue;
+    }
+    for (Eigen::Index t = phi_row_[static_cast<size_t>(j)];
+         t < phi_row_[static_cast<size_t>(j) + 1]; ++t) {
+      const KBlock& b = phi_[static_cast<size_t>(t)];
+      flops += (b.kind == BlockKind::kDense ? 2.0 * sz(b.col) : 1.0) * sz(i) * sz(j);
+    }
+  }
+  for (const KBlock& b : phi_)
+    if (b.kind == BlockKind::kDense) bytes += 8.0 * sz(b.row) * sz(b.col);
+  for (const KBlock& b : qd_)
+    bytes += 8.0 * (b.kind == BlockKind::kDense ? sz(b.row) * sz(b.col) : sz(b.row));
+  flops_per_step_ = flops;
+  bytes_per_step_ = bytes;
+  n_ = n;
+}
+
+void BlockPropagator::WTask(size_t task, const Matrix& P) {
+  const auto [i, l] = w_tasks_[task];
+  const Eigen::Index n = n_;
+  const Eigen::Index oi = part_.offset(i), si = part_.size(i);
+  const Eigen::Index ol = part_.offset(l), sl = part_.size(l);
+  double* w = work_.data() + ol * n + oi;
+  MMap W(w, si, sl, Eigen::OuterStride<>(n));
+  bool any = false;
+  for (Eigen::Index t = phi_row_[static_cast<size_t>(i)]; t < phi_row_[static_cast<size_t>(i) + 1];
+       ++t) {
+    const KBlock& b = phi_[static_cast<size_t>(t)];
+    const Eigen::Index k = b.col;
+    if (use_mask_ && !p_mask_[static_cast<size_t>(k * part_.num_blocks() + l)]) continue;
+    const Eigen::Index ok = part_.offset(k), sk = part_.size(k);
+    // P_kl from the upper blocks: P_kl itself when k <= l, else P_lk^T.
+    const bool tp = k > l;
+    const double* p = tp ? P.data() + ok * n + ol : P.data() + ol * n + ok;
+    if (!any) {
+      W.setZero();
+      any = true;
+    }
+    switch (b.kind) {
+      case BlockKind::kZero:
+        break;
+      case BlockKind::kIdentity:
+        if (tp) {
+          W += CMap(p, sl, sk, Eigen::OuterStride<>(n)).transpose();
+        } else {
+          W += CMap(p, sk, sl, Eigen::OuterStride<>(n));
+        }
+        break;
+      case BlockKind::kDiagonal: {
+        const Eigen::Map<const Vector, 0, Eigen::InnerStride<>> d(b.data, si,
+                                                                  Eigen::InnerStride<>(n + 1));
+        if (tp) {
+          W += d.asDiagonal() * CMap(p, sl, sk, Eigen::OuterStride<>(n)).transpose();
+        } else {
+          W += d.asDiagonal() * CMap(p, sk, sl, Eigen::OuterStride<>(n));
+        }
+        break;
+      }
+      case BlockKind::kDense:
+        AddProduct(w, n, si, sl, b.data, b.ld, false, p, n, tp, sk);
+        break;
+    }
+  }
+  w_nz_[static_cast<size_t>(i * part_.num_blocks() + l)] = any ? 1 : 0;
+}
+
+void BlockPropagator::OTask(size_t task, Matrix* next) {
+  const auto [i, j] = o_tasks_[task];
+  const Eigen::Index n = n_;
+  const Eigen::Index nb = part_.num_blocks();
+  const Eigen::Index oi = part_.offset(i), si = part_.size(i);
+  const Eigen::Index oj = part_.offset(j), sj = part_.size(j);
+  double* out = next->data() + oj * n + oi;
+  MMap O(out, si, sj, Eigen::OuterStride<>(n));
+  if (use_mask_ && !p_mask_[static_cast<size_t>(i * nb + j)]) {
+    O.setZero();
+    return;
+  }
+  // Qd_ij (upper block) or zero.
+  const KBlock* q = nullptr;
+  {
+    const auto first = qd_.begin() + qd_row_[static_cast<size_t>(i)];
+    const auto last = qd_.begin() + qd_row_[static_cast<size_t>(i) + 1];
+    const auto it =
+        std::lower_bound(first, last, j, [](const KBlock& b, Eigen::Index c) { return b.col < c; });
+    if (it != last && it->col == j) q = &*it;
+  }
+  if (!q) {
+    O.setZero();
+  } else if (q->kind == BlockKind::kDense) {
+    O = CMap(q->data, si, sj, Eigen::OuterStride<>(n));
+  } else {
+    O.setZero();
+    if (q->kind == BlockKind::kIdentity) {
+      O.diagonal().setOnes();
+    } else {
+      O.diagonal() = Eigen::Map<const Vector, 0, Eigen::InnerStride<>>(q->data, si,
+                                                                       Eigen::InnerStride<>(n + 1));
+    }
+  }
+  if (fused_[task]) {
+    // P+_ij = D_i P_ij D_j + Qd_ij (P_ij is an upper block of the current P).
+    const Matrix& P = *current_;
+    const CMap Pij(P.data() + oj * n + oi, si, sj, Eigen::OuterStride<>(n));
+    const KBlock& bi = phi_[static_cast<size_t>(phi_row_[static_cast<size_t>(i)])];
+    const KBlock& bj = phi_[static_cast<size_t>(phi_row_[static_cast<size_t>(j)])];
+    using DiagMap = Eigen::Map<const Vector, 0, Eigen::InnerStride<>>;
+    const bool id_i = bi.kind == BlockKind::kIdentity, id_j = bj.kind == BlockKind::kIdentity;
+    if (id_i && id_j) {
+      O += Pij;
+    } else if (id_i) {
+      O += Pij * DiagMap(bj.data, sj, Eigen::InnerStride<>(n + 1)).asDiagonal();
+    } else if (id_j) {
+      O += DiagMap(bi.data, si, Eigen::InnerStride<>(n + 1)).asDiagonal() * Pij;
+    } else {
+      O += DiagMap(bi.data, si, Eigen::InnerStride<>(n + 1)).asDiagonal() * Pij *
+           DiagMap(bj.data, sj, Eigen::InnerStride<>(n + 1)).asDiagonal();
+    }
+  } else {
+    // P+_ij += sum_l W_il Phi_jl^T.
+    for (Eigen::Index t = phi_row_[static_cast<size_t>(j)];
+         t < phi_row_[static_cast<size_t>(j) + 1]; ++t) {
+      const KBlock& b = phi_[static_cast<size_t>(t)];
+      const Eigen::Index l = b.col;
+      if (!w_nz_[static_cast<size_t>(i * nb + l)]) continue;
+      const Eigen::Index ol = part_.offset(l), sl = part_.size(l);
+      const double* w = work_.data() + ol * n + oi;
+      switch (b.kind) {
+        case BlockKind::kZero:
+          break;
+        case BlockKind::kIdentity:
+          O += CMap(w, si, sl, Eigen::OuterStride<>(n));
+          break;
+        case BlockKind::kDiagonal:
+          O += CMap(w, si, sl, Eigen::OuterStride<>(n)) *
+               Eigen::Map<const Vector, 0, Eigen::InnerStride<>>(b.data, sj,
+                                                                 Eigen::InnerStride<>(n + 1))
+                   .asDiagonal();
+          break;
+        case BlockKind::kDense:
+          AddProduct(out, n, si, sj, w, n, false, b.data, b.ld, true, sl);
+          break;
+      }
+    }
+  }
+  if (i == j) {
+    // Average the triangles of the diagonal block: exact symmetry whatever the products rounded.
+    for (Eigen::Index c = 0; c < sj; ++c)
+      for (Eigen::Index r = c + 1; r < si; ++r) {
+        const double v = 0.5 * (O(r, c) + O(c, r));
+        O(r, c) = v;
+        O(c, r) = v;
+      }
+  }
+  task_ok_[task] = O.allFinite() ? 1 : 0;
+}
+
+bool BlockPropagator::Step(const Matrix& P, Matrix* next) {
+  current_ = &P;
+  const bool parallel = options_.parallel && n_ >= options_.parallel_min_dim;
+  if (parallel) {
+    // Fixed task decomposition, one task computes one block in a fixed order: the result does
+    // not depend on how TBB schedules the tasks or on the number of threads.
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, w_tasks_.size()),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t t = r.begin(); t != r.end(); ++t) WTask(t, P);
+                      });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, o_tasks_.size()),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t t = r.begin(); t != r.end(); ++t) OTask(t, next);
+                      });
+  } else {
+    for (size_t t = 0; t < w_tasks_.size(); ++t) WTask(t, P);
+    for (size_t t = 0; t < o_tasks_.size(); ++t) OTask(t, next);
+  }
+  for (unsigned char ok : task_ok_)
+    if (!ok) return false;
+  return true;
+}
+
+namespace {
+
+/// Copies the strict upper triangle into the lower one (exact symmetry).
+void MirrorUpper(Matrix* P) {
+  const Eigen::Index n = P->rows();
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = j + 1; i < n; ++i) (*P)(i, j) = (*P)(j, i);
+}
+
+}  // namespace
+
+PropagationSummary BlockPropagator::Run(Matrix* P, long long steps) {
+  PropagationSummary summary;
+  summary.method = "block-sparse";
+  summary.block_sizes = user_part_.sizes();
+  const auto start = std::chrono::steady_clock::now();
+  // The kernel reads upper blocks, and the full square of diagonal blocks: mirror those.
+  for (Eigen::Index b = 0; b < part_.num_blocks(); ++b) {
+    const Eigen::Index o = part_.offset(b), s = part_.size(b);
+    for (Eigen::Index c = 0; c < s; ++c)
+      for (Eigen::Index r = c + 1; r < s; ++r) (*P)(o + r, o + c) = (*P)(o + c, o + r);
+  }
+  long long done = 0;
+  for (; done < steps; ++done) {
+    if (!Step(*P, &next_)) {
+      summary.status = PropagationStatus::kOverflow;
+      summary.message = "P became non-finite at step " + std::to_string(done + 1) + " of " +
+                        std::to_string(steps) + " (Phi is unstable or P0/Qd too large)";
+      break;
+    }
+    P->swap(next_);
+  }
+  summary.steps = done;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds_per_step = done > 0 ? summary.seconds / static_cast<double>(done) : 0.0;
+  return summary;
+}
+
+PropagationSummary BlockPropagator::Propagate(Matrix* P, long long steps) {
+  if (!prepared()) throw std::invalid_argument("BlockPropagator: Prepare() was not called");
+  if (!P) throw std::invalid_argument("BlockPropagator: P must not be null");
+  if (P->rows() != n_ || P->cols() != n_)
+    throw std::invalid_argument("P is " + SizeText(*P) + " but Phi is " + std::to_string(n_) +
+                                " x " + std::to_string(n_));
+  if (steps < 0) throw std::invalid_argument("steps must be >= 0, got " + std::to_string(steps));
+  use_mask_ = false;
+  PropagationSummary summary = Run(P, steps);
+  MirrorUpper(P);
+  return summary;
+}
+
+namespace {
+
+/// Block pattern of a matrix on a partition (nb x nb, row-major bools).
+std::vector<unsigned char> PatternOf(const BlockSparseMatrix& M) {
+  const Eigen::Index nb = M.partition().num_blocks();
+  std::vector<unsigned char> s(static_cast<size_t>(nb * nb), 0);
+  for (const auto& b : M.blocks()) {
+    s[static_cast<size_t>(b.row * nb + b.col)] = 1;
+    if (M.symmetric()) s[static_cast<size_t>(b.col * nb + b.row)] = 1;
+  }
+  return s;
+}
+
+}  // namespace
+
+void BlockPropagator::ExtendPattern(BlockSparseMatrix* P) {
+  if (!prepared()) throw std::invalid_argument("BlockPropagator: Prepare() was not called");
+  if (!P || !P->symmetric() || P->partition() != user_part_)
+    throw std::invalid_argument("ExtendPattern: P must be symmetric on Phi's partition " +
+                                user_part_.ToString());
+  const Eigen::Index nb = user_part_.num_blocks();
+  // User-level patterns of Phi and Qd, from the dense copies.
+  std::vector<unsigned char> phi(static_cast<size_t>(nb * nb), 0), s = PatternOf(*P);
+  for (Eigen::Index r = 0; r < nb; ++r)
+    for (Eigen::Index c = 0; c < nb; ++c) {
+      const auto blk = [&](const Matrix& M) {
+        return M.block(user_part_.offset(r), user_part_.offset(c), user_part_.size(r),
+                       user_part_.size(c));
+      };
+      if (user_part_.size(r) == 0 || user_part_.size(c) == 0) continue;
+      if (Classify(blk(phi_dense_)) != BlockKind::kZero) phi[static_cast<size_t>(r * nb + c)] = 1;
+      if (Classify(blk(qd_dense_)) != BlockKind::kZero) s[static_cast<size_t>(r * nb + c)] = 1;
+    }
+  // Fixed point of S <- S u pattern(Phi S Phi^T) (monotone on a finite set: terminates).
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<unsigned char> t(static_cast<size_t>(nb * nb), 0);  // pattern(Phi S)
+    for (Eigen::Index i = 0; i < nb; ++i)
+      for (Eigen::Index k = 0; k < nb; ++k)
+        if (phi[static_cast<size_t>(i * nb + k)])
+          for (Eigen::Index l = 0; l < nb; ++l)
+            if (s[static_cast<size_t>(k * nb + l)]) t[static_cast<size_t>(i * nb + l)] = 1;
+    for (Eigen::Index i = 0; i < nb; ++i)
+      for (Eigen::Index j = 0; j < nb; ++j) {
+        if (s[static_cast<size_t>(i * nb + j)]) continue;
+        for (Eigen::Index l = 0; l < nb; ++l)
+          if (t[static_cast<size_t>(i * nb + l)] && phi[static_cast<size_t>(j * nb + l)]) {
+            s[static_cast<size_t>(i * nb + j)] = 1;
+            changed = true;
+            break;
+          }
+      }
+  }
+  for (Eigen::Index r = 0; r < nb; ++r)
+    for (Eigen::Index c = 0; c < nb; ++c)
+      if (user_part_.size(r) == 0 || user_part_.size(c) == 0)
+        s[static_cast<size_t>(r * nb + c)] = 0;
+  for (Eigen::Index r = 0; r < nb; ++r)
+    for (Eigen::Index c = r; c < nb; ++c)
+      if (s[static_cast<size_t>(r * nb + c)]) P->MakeDense(r, c);
+  closed_pattern_ = std::move(s);
+}
+
+PropagationSummary BlockPropagator::Propagate(BlockSparseMatrix* P, long long steps) {
+  if (!prepared()) throw std::invalid_argument("BlockPropagator: Prepare() was not called");
+  if (!P) throw std::invalid_argument("BlockPropagator: P must not be null");
+  if (!P->symmetric())
+    throw std::invalid_argument("BlockPropagator: block-sparse P must have symmetric storage");
+  if (P->partition() != user_part_)
+    throw std::invalid_argument("P is on partition " + P->partition().ToString() + " but Phi on " +
+                                user_part_.ToString());
+  if (steps < 0) throw std::invalid_argument("steps must be >= 0, got " + std::to_string(steps));
+  // Is P's pattern the closed pattern of the last ExtendPattern(), every block dense? Then
+  // nothing needs to change (and nothing is allocated); otherwise extend once.
+  bool closed = !closed_pattern_.empty();
+  {
+    const Eigen::Index unb = user_part_.num_blocks();
+    Eigen::Index expected = 0;
+    for (Eigen::Index r = 0; closed && r < unb; ++r)
+      for (Eigen::Index c = r; c < unb; ++c)
+        expected += closed_pattern_.empty() ? 0 : closed_pattern_[static_cast<size_t>(r * unb + c)];
+    if (closed && expected != P->num_stored_blocks()) closed = false;
+    for (const auto& b : P->blocks()) {
+      if (!closed) break;
+      if (b.kind != BlockKind::kDense || !closed_pattern_[static_cast<size_t>(b.row * unb + b.col)])
+        closed = false;
+    }
+  }
+  if (!closed) ExtendPattern(P);
+  // Mask on the refined partition, and gather P's upper blocks into the dense buffer.
+  const Eigen::Index nb = part_.num_blocks();
+  for (Eigen::Index a = 0; a < nb; ++a)
+    for (Eigen::Index b = 0; b < nb; ++b) {
+      Eigen::Index ua = user_of_[static_cast<size_t>(a)], ub = user_of_[static_cast<size_t>(b)];
+      if (ua > ub) std::swap(ua, ub);
+      p_mask_[static_cast<size_t>(a * nb + b)] = P->Find(ua, ub) != nullptr;
+    }
+  if (dense_p_.rows() != n_) dense_p_.setZero(n_, n_);
+  for (const auto& b : P->blocks())
+    dense_p_.block(user_part_.offset(b.row), user_part_.offset(b.col), b.dense.rows(),
+                   b.dense.cols()) = b.dense;
+  use_mask_ = true;
+  PropagationSummary summary = Run(&dense_p_, steps);
+  use_mask_ = false;
+  for (Eigen::Index t = 0; t < P->num_stored_blocks(); ++t) {
+    BlockSparseMatrix::Block& b = P->mutable_block(t);
+    b.dense = dense_p_.block(user_part_.offset(b.row), user_part_.offset(b.col), b.dense.rows(),
+                             b.dense.cols());
+  }
+  return summary;
+}
+
+// ------------------------------------------------------------------------------ one call
+
+PropagationSummary PropagateBlockSparse(const Matrix& Phi, const Matrix& Qd, Matrix* P,
+                                        long long steps, const BlockPartition* partition,
+                                        const BlockPropagatorOptions& options) {
+  if (!P) throw std::invalid_argument("Propagate: P must not be null");
+  if (Phi.rows() != Phi.cols())
+    throw std::invalid_argument("Phi must be square, but it is " + SizeText(Phi));
+  if (Phi.rows() == 0) throw std::invalid_argument("Phi is empty (0 x 0)");
+  if (Qd.rows() != Phi.rows() || Qd.cols() != Phi.cols())
+    throw std::invalid_argument("Qd is " + SizeText(Qd) + " but Phi is " + SizeText(Phi));
+  if (P->rows() != Phi.rows() || P->cols() != Phi.cols())
+    throw std::invalid_argument("P0 is " + SizeText(*P) + " but Phi is " + SizeText(Phi));
+  if (steps < 0) throw std::invalid_argument("steps must be >= 0, got " + std::to_string(steps));
+  RequireFinite(Phi, "Phi");
+  RequireFinite(Qd, "Qd");
+  RequireFinite(*P, "P0");
+  if (!IsExactlySymmetric(Qd) || !IsExactlySymmetric(*P))
+    throw std::invalid_argument("the block-sparse kernel needs an exactly symmetric P0 and Qd");
+  const BlockPartition part = partition ? *partition : DetectPartition(Phi);
+  if (part.dim() != Phi.rows())
+    throw std::invalid_argument("block partition " + part.ToString() + " has " +
+                                std::to_string(part.dim()) + " states but Phi is " + SizeText(Phi));
+  BlockPropagator prop(
+      BlockSparseMatrix::FromDense(Phi, part),
+      BlockSparseMatrix::FromDense(Qd, part, BlockSparseMatrix::Storage::kSymmetricUpper), options);
+  return prop.Propagate(P, steps);
+}
+
+}  // namespace covprop

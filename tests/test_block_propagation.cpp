@@ -1,0 +1,338 @@
+// Block-sparse propagation P <- Phi P Phi^T + Qd against the dense reference on random block
+// structures, multi-step, block-sparse P, thread-count independence, allocation-free steps
+// (global operator new hook), long-run symmetry/PSD, overflow and error paths.
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <limits>
+#include <new>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "covprop/core/block_sparse.hpp"
+#include "covprop/solvers/block_propagation.hpp"
+#include "covprop/solvers/propagation.hpp"
+#include "test_support.hpp"
+
+// Counts every operator new of this test executable while g_counting is set.
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace covprop {
+namespace {
+
+using test::RandomNormal;
+using Storage = BlockSparseMatrix::Storage;
+
+// The dense reference step, written out here (independent of the library).
+Matrix DenseSteps(const Matrix& Phi, const Matrix& Qd, Matrix P, int steps) {
+  for (int k = 0; k < steps; ++k) {
+    const Matrix T = Phi * P;
+    P = T * Phi.transpose() + Qd;
+  }
+  return P;
+}
+
+// Random block structure: each block of Phi zero, identity, diagonal or dense, scaled so that
+// Phi has spectral radius <= 0.95 (entries bounded by the row sum norm).
+struct Case {
+  BlockPartition part;
+  Matrix Phi, Qd, P0;
+};
+
+Case RandomCase(unsigned seed, int max_blocks, int max_size, bool all_dense = false) {
+  std::mt19937 rng(seed);
+  std::vector<Eigen::Index> sizes(1 + rng() % max_blocks);
+  for (auto& s : sizes) s = static_cast<Eigen::Index>(rng() % (max_size + 1));
+  if (BlockPartition(sizes).dim() == 0) sizes.push_back(1 + rng() % 3);
+  Case c;
+  c.part = BlockPartition(sizes);
+  const Eigen::Index n = c.part.dim();
+  c.Phi = Matrix::Zero(n, n);
+  for (Eigen::Index r = 0; r < c.part.num_blocks(); ++r)
+    for (Eigen::Index q = 0; q < c.part.num_blocks(); ++q) {
+      const Eigen::Index nr = c.part.size(r), nc = c.part.size(q);
+      auto blk = c.Phi.block(c.part.offset(r), c.part.offset(q), nr, nc);
+      const int kind = all_dense ? 3 : static_cast<int>(rng() % 5);  // 0, 4: zero
+      if (kind == 0 || kind == 4) continue;
+      if (nr == nc && kind == 1) {
+        blk.setIdentity();
+      } else if (nr == nc && kind == 2) {
+        blk.diagonal() = RandomNormal(nr, 1, rng());
+      } else {
+        blk = RandomNormal(nr, nc, rng());
+      }
+    }
+  const double norm = c.Phi.cwiseAbs().rowwise().sum().maxCoeff();
+  if (norm > 0) c.Phi *= 0.95 / norm;
+  // Identity blocks do not survive the scaling; put exact identities back on some diagonal
+  // blocks whose block row is otherwise zero (keeps the identity paths exercised, stable).
+  for (Eigen::Index r = 0; r < c.part.num_blocks(); ++r) {
+    auto row = c.Phi.middleRows(c.part.offset(r), c.part.size(r));
+    if (!all_dense && c.part.size(r) > 0 && rng() % 3 == 0) {
+      row.setZero();
+      c.Phi.block(c.part.offset(r), c.part.offset(r), c.part.size(r), c.part.size(r)).setIdentity();
+    }
+  }
+  c.Qd = test::RandomPsd(n, std::max<Eigen::Index>(1, n / 2), seed + 11);
+  // Zero some Qd blocks (exact), keeping symmetry.
+  for (Eigen::Index r = 0; r < c.part.num_blocks(); ++r)
+    for (Eigen::Index q = r + 1; q < c.part.num_blocks(); ++q)
+      if (rng() % 2) {
+        c.Qd.block(c.part.offset(r), c.part.offset(q), c.part.size(r), c.part.size(q)).setZero();
+        c.Qd.block(c.part.offset(q), c.part.offset(r), c.part.size(q), c.part.size(r)).setZero();
+      }
+  c.P0 = test::RandomPsd(n, n, seed + 12);
+  return c;
+}
+
+double RelDiff(const Matrix& a, const Matrix& b) {
+  const double nb = b.norm();
+  return nb > 0 ? (a - b).norm() / nb : a.norm();
+}
+
+void CheckCase(const Case& c, int steps, const BlockPropagatorOptions& options, unsigned seed) {
+  BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                       BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper),
+                       options);
+  Matrix P = c.P0;
+  const PropagationSummary s = prop.Propagate(&P, steps);
+  ASSERT_EQ(s.status, PropagationStatus::kSuccess) << seed;
+  ASSERT_EQ(s.steps, steps);
+  const Matrix ref = DenseSteps(c.Phi, c.Qd, c.P0, steps);
+  ASSERT_LE(RelDiff(P, ref), 2e-14) << "seed " << seed << " partition " << c.part.ToString();
+  ASSERT_TRUE(test::RelativeAsymmetry(P) == 0.0) << seed;  // exactly symmetric
+}
+
+TEST(BlockPropagation, MatchesDenseOnRandomStructures) {
+  for (unsigned seed = 0; seed < 150; ++seed) {
+    const Case c = RandomCase(seed, 6, 6);
+    CheckCase(c, 1 + static_cast<int>(seed % 3), BlockPropagatorOptions{}, seed);
+  }
+}
+
+TEST(BlockPropagation, MatchesDenseWithSplitBlocksAndTriads) {
+  BlockPropagatorOptions small;
+  small.max_block = 2;  // refines every block: sub-blocks of identity/diagonal/dense blocks
+  for (unsigned seed = 200; seed < 260; ++seed) CheckCase(RandomCase(seed, 5, 7), 2, small, seed);
+  BlockPropagatorOptions triads;
+  triads.max_block = 3;  // 3 x 3 fixed-size path
+  for (unsigned seed = 300; seed < 330; ++seed) {
+    std::vector<Eigen::Index> sizes(5, 3);
+    // All-triad partition with dense blocks.
+    Case t;
+    t.part = BlockPartition(sizes);
+    t.Phi = RandomNormal(15, 15, seed) / 8.0;
+    t.Qd = test::RandomPsd(15, 4, seed + 1);
+    t.P0 = test::RandomPsd(15, 15, seed + 2);
+    CheckCase(t, 3, triads, seed);
+  }
+}
+
+TEST(BlockPropagation, AllDenseAndOneByOneBlocks) {
+  for (unsigned seed = 400; seed < 420; ++seed) {
+    CheckCase(RandomCase(seed, 4, 8, /*all_dense=*/true), 2, BlockPropagatorOptions{}, seed);
+    CheckCase(RandomCase(seed, 12, 1), 2, BlockPropagatorOptions{}, seed);  // 1x1 and empty
+  }
+}
+
+TEST(BlockPropagation, MultiStepLongRunAgainstDense) {
+  const Case c = RandomCase(7, 5, 6);
+  CheckCase(c, 200, BlockPropagatorOptions{}, 7);
+}
+
+TEST(BlockPropagation, ParallelResultIndependentOfThreadCount) {
+  // n >= parallel_min_dim so TBB runs; the result must be bitwise equal for 1 and 2 threads.
+  const Eigen::Index n = 340;
+  Matrix Phi = Matrix::Zero(n, n);
+  Phi.topRows(9) = RandomNormal(9, n, 1) / 40.0;
+  for (Eigen::Index i = 9; i < n; ++i) Phi(i, i) = 0.999 - 1e-4 * static_cast<double>(i % 7);
+  Phi.block(0, 0, 9, 9) += Matrix::Identity(9, 9) * 0.5;
+  Matrix Qd = Matrix::Zero(n, n);
+  Qd.diagonal().setConstant(1e-3);
+  Qd.topLeftCorner(9, 9) = test::RandomPsd(9, 9, 2);
+  const Matrix P0 = test::RandomPsd(n, 20, 3);
+  const BlockPartition part = DetectPartition(Phi);
+  ASSERT_EQ(part.sizes(), (std::vector<Eigen::Index>{9, n - 9}));
+  BlockPropagatorOptions options;
+  options.max_block = 40;
+  Matrix P1 = P0, P2 = P0;
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    BlockPropagator prop(BlockSparseMatrix::FromDense(Phi, part),
+                         BlockSparseMatrix::FromDense(Qd, part, Storage::kSymmetricUpper), options);
+    prop.Propagate(&P1, 4);
+  }
+  {
+    tbb::global_control two(tbb::global_control::max_allowed_parallelism, 4);
+    BlockPropagator prop(BlockSparseMatrix::FromDense(Phi, part),
+                         BlockSparseMatrix::FromDense(Qd, part, Storage::kSymmetricUpper), options);
+    prop.Propagate(&P2, 4);
+  }
+  EXPECT_TRUE(P1 == P2);
+  EXPECT_LE(RelDiff(P1, DenseSteps(Phi, Qd, P0, 4)), 1e-14);
+}
+
+TEST(BlockPropagation, StepsAllocateNothing) {
+  const Eigen::Index n = 69;
+  Matrix Phi = Matrix::Zero(n, n);
+  Phi.topRows(9) = RandomNormal(9, n, 5) / 30.0;
+  for (Eigen::Index i = 9; i < n; ++i) Phi(i, i) = i % 2 ? 1.0 : 0.999;
+  Phi.block(21, 21, 3, 3) = RandomNormal(3, 3, 6) / 4.0;  // a dense triad
+  const Matrix Qd = test::RandomPsd(n, 5, 7);
+  const BlockPartition part = DetectPartition(Phi);
+  BlockPropagator prop(BlockSparseMatrix::FromDense(Phi, part),
+                       BlockSparseMatrix::FromDense(Qd, part, Storage::kSymmetricUpper));
+  Matrix P = test::RandomPsd(n, n, 8);
+  const Matrix P0 = P;
+  prop.Propagate(&P, 1);  // warm-up (nothing should be lazily allocated, but be fair)
+  g_allocations = 0;
+  g_counting = true;
+  const PropagationSummary s = prop.Propagate(&P, 50);
+  g_counting = false;
+  // The summary's strings/vectors are built around the loop; the loop itself must not
+  // allocate: compare with a zero-step call, which does everything but the loop.
+  const long with_loop = g_allocations.load();
+  g_allocations = 0;
+  g_counting = true;
+  prop.Propagate(&P, 0);
+  g_counting = false;
+  const long without_loop = g_allocations.load();
+  EXPECT_EQ(with_loop, without_loop);
+  EXPECT_EQ(s.status, PropagationStatus::kSuccess);
+
+  // Block-sparse P: after the first call (pattern closure), steps allocate nothing either.
+  BlockSparseMatrix Pb = BlockSparseMatrix::FromDense(P0, part, Storage::kSymmetricUpper);
+  prop.Propagate(&Pb, 1);
+  g_allocations = 0;
+  g_counting = true;
+  prop.Propagate(&Pb, 30);
+  g_counting = false;
+  const long sparse_loop = g_allocations.load();
+  g_allocations = 0;
+  g_counting = true;
+  prop.Propagate(&Pb, 0);
+  g_counting = false;
+  EXPECT_EQ(sparse_loop, g_allocations.load());
+}
+
+TEST(BlockPropagation, BlockSparsePKeepsStructuralZeros) {
+  // Two decoupled components plus a third one never excited: P's closure has zero blocks.
+  const BlockPartition part({3, 2, 4});
+  Matrix Phi = Matrix::Zero(9, 9);
+  Phi.block(0, 0, 3, 3) = RandomNormal(3, 3, 1) / 3.0;
+  Phi.block(3, 3, 2, 2) = RandomNormal(2, 2, 2) / 3.0;
+  Phi.block(5, 5, 4, 4).diagonal().setConstant(0.9);
+  Phi.block(0, 3, 3, 2) = RandomNormal(3, 2, 3) / 3.0;  // block 1 drives block 0
+  Matrix Qd = Matrix::Zero(9, 9);
+  Qd.block(0, 0, 3, 3) = test::RandomPsd(3, 3, 4);
+  Qd.block(3, 3, 2, 2) = test::RandomPsd(2, 2, 5);
+  Matrix P0 = Matrix::Zero(9, 9);
+  P0.block(3, 3, 2, 2) = test::RandomPsd(2, 2, 6);
+  P0.block(5, 5, 4, 4) = test::RandomPsd(4, 4, 7);
+  BlockPropagator prop(BlockSparseMatrix::FromDense(Phi, part),
+                       BlockSparseMatrix::FromDense(Qd, part, Storage::kSymmetricUpper));
+  BlockSparseMatrix P = BlockSparseMatrix::FromDense(P0, part, Storage::kSymmetricUpper);
+  const PropagationSummary s = prop.Propagate(&P, 5);
+  ASSERT_EQ(s.status, PropagationStatus::kSuccess);
+  const Matrix ref = DenseSteps(Phi, Qd, P0, 5);
+  EXPECT_LE(RelDiff(P.ToDense(), ref), 1e-14);
+  EXPECT_EQ(P.Kind(0, 2), BlockKind::kZero);  // never coupled
+  EXPECT_EQ(P.Kind(1, 2), BlockKind::kZero);
+  EXPECT_EQ(P.Kind(0, 1), BlockKind::kDense);
+  // Continue: same pattern, more steps, still the dense result.
+  prop.Propagate(&P, 3);
+  EXPECT_LE(RelDiff(P.ToDense(), DenseSteps(Phi, Qd, P0, 8)), 1e-14);
+}
+
+TEST(BlockPropagation, LongRunStaysSymmetricAndPsd) {
+  // 1e5 steps of a small stable model: exactly symmetric, PSD, and at the Stein steady state.
+  const BlockPartition part({3, 3});
+  Matrix Phi = Matrix::Zero(6, 6);
+  Phi.block(0, 0, 3, 3) = test::RandomStableDiscrete(3, 9, 0.9);
+  Phi.block(0, 3, 3, 3) = RandomNormal(3, 3, 10) * 0.1;
+  Phi.block(3, 3, 3, 3).diagonal() << 0.99, 0.95, 0.5;
+  const Matrix Qd = test::RandomPsd(6, 2, 11);  // singular Qd
+  Matrix P = Matrix::Identity(6, 6);
+  BlockPropagator prop(BlockSparseMatrix::FromDense(Phi, part),
+                       BlockSparseMatrix::FromDense(Qd, part, Storage::kSymmetricUpper));
+  ASSERT_EQ(prop.Propagate(&P, 100000).status, PropagationStatus::kSuccess);
+  EXPECT_EQ(test::RelativeAsymmetry(P), 0.0);
+  EXPECT_GE(test::RelativeMinEigenvalue(P), -1e-13);
+  const Matrix residual = Phi * P * Phi.transpose() + Qd - P;
+  EXPECT_LE(residual.norm() / P.norm(), 1e-13);
+}
+
+TEST(BlockPropagation, OverflowKeepsLastFiniteIterate) {
+  const BlockPartition part({1, 1});
+  Matrix Phi(2, 2);
+  Phi << 1e100, 0, 0, 0.5;
+  const Matrix Qd = Matrix::Identity(2, 2);
+  BlockPropagator prop(BlockSparseMatrix::FromDense(Phi, part),
+                       BlockSparseMatrix::FromDense(Qd, part, Storage::kSymmetricUpper));
+  Matrix P = Matrix::Identity(2, 2);
+  const PropagationSummary s = prop.Propagate(&P, 10);
+  EXPECT_EQ(s.status, PropagationStatus::kOverflow);
+  // Step 1: P00 = 1e200 + 1 (finite); step 2: 1e100^2 * 1e200 = inf.
+  EXPECT_EQ(s.steps, 1);
+  EXPECT_TRUE(P.allFinite());
+  EXPECT_DOUBLE_EQ(P(0, 0), 1e200);
+  EXPECT_DOUBLE_EQ(P(1, 1), 1.25);
+}
+
+TEST(BlockPropagation, ErrorPaths) {
+  const BlockPartition part({2, 2});
+  const BlockSparseMatrix Phi = BlockSparseMatrix::FromDense(Matrix::Identity(4, 4), part);
+  const BlockSparseMatrix Qd =
+      BlockSparseMatrix::FromDense(Matrix::Identity(4, 4), part, Storage::kSymmetricUpper);
+  BlockPropagator prop;
+  Matrix P = Matrix::Identity(4, 4);
+  EXPECT_THROW(prop.Propagate(&P, 1), std::invalid_argument);  // not prepared
+  EXPECT_THROW(prop.Prepare(Phi, BlockSparseMatrix::FromDense(Matrix::Identity(4, 4),
+                                                              BlockPartition({1, 3}))),
+               std::invalid_argument);
+  EXPECT_THROW(prop.Prepare(Qd, Qd), std::invalid_argument);  // symmetric Phi storage
+  BlockPropagatorOptions bad;
+  bad.max_block = 0;
+  EXPECT_THROW(prop.Prepare(Phi, Qd, bad), std::invalid_argument);
+  Matrix inf = Matrix::Identity(4, 4);
+  inf(0, 3) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(prop.Prepare(BlockSparseMatrix::FromDense(inf, part), Qd), std::invalid_argument);
+  prop.Prepare(Phi, Qd);
+  Matrix wrong = Matrix::Identity(3, 3);
+  EXPECT_THROW(prop.Propagate(&wrong, 1), std::invalid_argument);
+  EXPECT_THROW(prop.Propagate(&P, -1), std::invalid_argument);
+  EXPECT_THROW(prop.Propagate(static_cast<Matrix*>(nullptr), 1), std::invalid_argument);
+  BlockSparseMatrix general = BlockSparseMatrix::FromDense(P, part);
+  EXPECT_THROW(prop.Propagate(&general, 1), std::invalid_argument);
+  BlockSparseMatrix other =
+      BlockSparseMatrix::FromDense(P, BlockPartition({1, 3}), Storage::kSymmetricUpper);
+  EXPECT_THROW(prop.Propagate(&other, 1), std::invalid_argument);
+  // One-call form: asymmetric input and a partition of the wrong size are refused.
+  Matrix asym = Matrix::Identity(4, 4);
+  asym(0, 1) = 1.0;
+  EXPECT_THROW(PropagateBlockSparse(Matrix::Identity(4, 4), asym, &P, 1), std::invalid_argument);
+  const BlockPartition three({3});
+  EXPECT_THROW(PropagateBlockSparse(Matrix::Identity(4, 4), Matrix::Identity(4, 4), &P, 1, &three),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace covprop

@@ -1,0 +1,493 @@
+// Block-triangular (BTF) steady-state solver and partial steady state.
+// References: dense Bartels-Stewart (an independent code path), closed forms, seed Example 4.8
+// (with ../shared/seed/ERRATA.md) and brute-force propagation of the covariance recursion.
+#include "covprop/solvers/block_triangular.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "covprop/solvers/lyapunov.hpp"
+#include "test_support.hpp"
+
+namespace covprop {
+namespace {
+
+constexpr EquationKind kC = EquationKind::kContinuous;
+constexpr EquationKind kD = EquationKind::kDiscrete;
+
+double RelDiff(const Matrix& a, const Matrix& b) {
+  const double nb = b.norm();
+  return nb > 0 ? (a - b).norm() / nb : (a - b).norm();
+}
+
+Matrix Dense(EquationKind kind, const Matrix& A, const Matrix& Q) {
+  LyapunovOptions o;
+  o.method = LyapunovMethod::kBartelsStewart;
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunov(kind, A, Q, &P, o);
+  EXPECT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+  return P;
+}
+
+// A random symmetric permutation applied to A and Q (state i of the result is state perm[i]
+// of the input).
+void Permute(unsigned seed, Matrix* A, Matrix* Q) {
+  const Eigen::Index n = A->rows();
+  std::vector<int> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::mt19937 rng(seed);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  Matrix B(n, n), R(n, n);
+  for (Eigen::Index c = 0; c < n; ++c)
+    for (Eigen::Index r = 0; r < n; ++r) {
+      B(r, c) = (*A)(perm[r], perm[c]);
+      R(r, c) = (*Q)(perm[r], perm[c]);
+    }
+  *A = B;
+  *Q = R;
+}
+
+// Random block upper triangular A with diagonal blocks of size 1-4 (2x2 blocks with complex
+// eigenvalues included), sparse random coupling, Q with structurally zero blocks, then a
+// random symmetric permutation. Stable (continuous: Re l <= -0.3; discrete: |l| <= 0.9).
+void RandomBlockTriangular(EquationKind kind, int n_target, unsigned seed, Matrix* A,
+                           Matrix* Q, int* num_blocks) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> size_dist(1, 4);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<int> start{0};
+  while (start.back() < n_target) start.push_back(start.back() + size_dist(rng));
+  const int n = start.back(), K = static_cast<int>(start.size()) - 1;
+  *num_blocks = K;
+  *A = Matrix::Zero(n, n);
+  Matrix G = Matrix::Zero(n, n);
+  for (int b = 0; b < K; ++b) {
+    const int m = start[b + 1] - start[b];
+    Matrix D;
+    if (m == 2 && u(rng) < 0.7) {  // complex pair a +- i w (irreducible 2x2)
+      const double a = -0.3 - u(rng), w = 0.5 + 2 * u(rng);
+      D.resize(2, 2);
+      D << a, w, -w * (0.5 + u(rng)), a;
+    } else {
+      D = kind == kC ? test::RandomStableContinuous(m, seed * 31 + b)
+                     : test::RandomStableDiscrete(m, seed * 31 + b, 0.3 + 0.5 * u(rng));
+      D += 1e-3 * Matrix::Ones(m, m);  // make sure the block is irreducible
+    }
+    if (kind == kD && m == 2 && D(0, 1) * D(1, 0) < 0) {  // scale the complex pair into |l|<0.9
+      const double rho = D.eigenvalues().cwiseAbs().maxCoeff();
+      D *= (0.3 + 0.55 * u(rng)) / rho;
+    }
+    A->block(start[b], start[b], m, m) = D;
+    for (int c = b + 1; c < K; ++c)
+      if (u(rng) < 0.3)
+        A->block(start[b], start[c], m, start[c + 1] - start[c]) =
+            (kind == kC ? 1.0 : 0.3) *
+            test::RandomNormal(m, start[c + 1] - start[c], seed * 1000 + b * 37 + c);
+    // Noise on about half of the blocks, some with full input matrices.
+    if (u(rng) < 0.5) G.block(start[b], start[b], m, m) = test::RandomNormal(m, m, seed + 7 * b);
+  }
+  if (G.isZero()) G(n - 1, n - 1) = 1.0;
+  Matrix QQ = G * G.transpose();
+  *Q = 0.5 * (QQ + QQ.transpose());
+  Permute(seed + 99, A, Q);
+}
+
+// INS-like model: a damped 9-state navigation block (position, velocity, attitude errors,
+// Schuler-like couplings) driven by `imus` IMUs of `per_imu` first-order Gauss-Markov sensor
+// errors; each sensor state drives one velocity or attitude state.
+void InsLike(EquationKind kind, int imus, int per_imu, Matrix* A, Matrix* Q) {
+  const int n = 9 + imus * per_imu;
+  *A = Matrix::Zero(n, n);
+  *Q = Matrix::Zero(n, n);
+  Matrix Fn = Matrix::Zero(9, 9);
+  for (int a = 0; a < 3; ++a) {
+    Fn(a, a) = -0.01;
+    Fn(a, 3 + a) = 1.0;           // position <- velocity
+    Fn(3 + a, a) = -1.5e-3;       // Schuler-like restoring term
+    Fn(3 + a, 3 + a) = -0.02;
+    Fn(3 + a, 6 + (a + 1) % 3) = 9.8;   // velocity <- attitude (specific force)
+    Fn(6 + a, 3 + (a + 2) % 3) = -0.1;  // attitude <- velocity (transport rate)
+    Fn(6 + a, 6 + a) = -0.05;
+    Fn(6 + a, 6 + (a + 1) % 3) = 7.3e-5;  // earth rate: couples the three axes
+    Fn(6 + (a + 1) % 3, 6 + a) = -7.3e-5;
+  }
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int s = 9; s < n; ++s) {
+    const double tau = 10.0 * std::pow(100.0, u(rng));  // 10 .. 1000 s
+    (*A)(s, s) = -1.0 / tau;
+    (*Q)(s, s) = 2.0 * 1e-4 / tau;
+    const int target = 3 + (s % 6);  // velocity (accelerometer) or attitude (gyro) state
+    (*A)(target, s) = 0.1 * (0.5 + u(rng));
+  }
+  A->topLeftCorner(9, 9) = Fn;
+  for (int a = 0; a < 9; ++a) (*Q)(a, a) = 1e-6;
+  if (kind == kD) {  // A = exp(F dt) (keeps the block structure), Q dt
+    const double dt = 0.5;
+    *A = (dt * *A).exp();
+    *Q *= dt;
+  }
+}
+
+// ---- block structure -----------------------------------------------------------------------
+
+TEST(BlockStructure, PermutationGivesBlockUpperTriangular) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    Matrix A, Q;
+    int K;
+    RandomBlockTriangular(kC, 30, seed, &A, &Q, &K);
+    const BlockStructure s = AnalyzeBlockStructure(A);
+    EXPECT_EQ(s.num_blocks(), K);
+    EXPECT_EQ(s.block_start.front(), 0);
+    EXPECT_EQ(s.block_start.back(), s.n);
+    std::vector<int> sorted = s.permutation;
+    std::sort(sorted.begin(), sorted.end());
+    for (int i = 0; i < s.n; ++i) EXPECT_EQ(sorted[i], i);
+    // Every nonzero A(r, c) has block(r) <= block(c): upper block triangular.
+    for (int c = 0; c < s.n; ++c)
+      for (int r = 0; r < s.n; ++r)
+        if (A(r, c) != 0.0) EXPECT_LE(s.block_of_state[r], s.block_of_state[c]);
+  }
+}
+
+TEST(BlockStructure, Errors) {
+  EXPECT_THROW(AnalyzeBlockStructure(Matrix::Zero(2, 3)), std::invalid_argument);
+  const BlockStructure s = AnalyzeBlockStructure(Matrix(0, 0));
+  EXPECT_EQ(s.num_blocks(), 0);
+}
+
+// ---- full solve against dense Bartels-Stewart ----------------------------------------------
+
+TEST(BlockTriangularSolve, RandomAgainstDense) {
+  for (EquationKind kind : {kC, kD}) {
+    for (unsigned seed = 1; seed <= 8; ++seed) {
+      SCOPED_TRACE(std::string(ToString(kind)) + " seed " + std::to_string(seed));
+      Matrix A, Q;
+      int K;
+      RandomBlockTriangular(kind, 12 + 9 * seed, seed, &A, &Q, &K);
+      Matrix P;
+      const LyapunovSummary s = SolveLyapunovBlockTriangular(kind, A, Q, &P);
+      ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+      EXPECT_EQ(s.method, LyapunovMethod::kBlockTriangular);
+      EXPECT_TRUE(s.stable);
+      EXPECT_TRUE(s.is_covariance);
+      EXPECT_LT(s.relative_residual, 1e-14);
+      // The reported residual is the contract's (checked with the dense formula).
+      EXPECT_NEAR(s.relative_residual, RelativeResidual(kind, A, Q, P), 1e-15);
+      EXPECT_EQ(P, P.transpose());  // exactly symmetric
+      EXPECT_LT(RelDiff(P, Dense(kind, A, Q)), 1e-11);
+      EXPECT_GT(test::RelativeMinEigenvalue(P), -1e-12);
+      EXPECT_EQ(s.eigenvalues.size(), A.rows());
+    }
+  }
+}
+
+TEST(BlockTriangularSolve, InsLikeAgainstDenseWithStructuralZeros) {
+  for (EquationKind kind : {kC, kD}) {
+    SCOPED_TRACE(ToString(kind));
+    Matrix A, Q;
+    InsLike(kind, 3, 12, &A, &Q);  // 45 states
+    const BlockStructure st = AnalyzeBlockStructure(A);
+    EXPECT_EQ(st.num_blocks(), 1 + 36);
+    EXPECT_EQ(st.MaxBlockSize(), 9);
+    Matrix P;
+    const LyapunovSummary s = SolveLyapunovBlockTriangular(kind, A, Q, &P, {}, &st);
+    ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+    EXPECT_LT(s.relative_residual, 1e-14);
+    const Matrix Pd = Dense(kind, A, Q);
+    EXPECT_LT(RelDiff(P, Pd), 1e-10);
+    // Distinct sensor states are independent: their cross-covariance is exactly zero (never
+    // formed), and the dense solution agrees to rounding.
+    for (int a = 9; a < A.rows(); ++a)
+      for (int b = 9; b < A.rows(); ++b)
+        if (a != b) {
+          EXPECT_EQ(P(a, b), 0.0);
+          EXPECT_LT(std::abs(Pd(a, b)), 1e-12 * Pd.norm());
+        }
+    // Scalar Gauss-Markov variance in closed form.
+    for (int a = 9; a < A.rows(); ++a) {
+      const long double aa = A(a, a);  // long double: 1 - a^2 cancels for a near 1
+      const double expect = static_cast<double>(
+          kind == kC ? Q(a, a) / (-2.0L * aa) : Q(a, a) / (1.0L - aa * aa));
+      EXPECT_NEAR(P(a, a), expect, 1e-14 * expect);
+    }
+  }
+}
+
+TEST(BlockTriangularSolve, ThreadCountDoesNotChangeTheResult) {
+  for (EquationKind kind : {kC, kD}) {
+    Matrix A, Q;
+    InsLike(kind, 4, 20, &A, &Q);
+    Matrix P1, P2, P0;
+    BlockTriangularOptions o;
+    o.num_threads = 1;
+    SolveLyapunovBlockTriangular(kind, A, Q, &P1, o);
+    o.num_threads = 2;
+    SolveLyapunovBlockTriangular(kind, A, Q, &P2, o);
+    o.num_threads = 0;
+    SolveLyapunovBlockTriangular(kind, A, Q, &P0, o);
+    EXPECT_EQ(P1, P2);  // bitwise
+    EXPECT_EQ(P1, P0);
+    Matrix B, R;
+    int K;
+    RandomBlockTriangular(kind, 60, 5, &B, &R, &K);
+    o.num_threads = 1;
+    SolveLyapunovBlockTriangular(kind, B, R, &P1, o);
+    o.num_threads = 2;
+    SolveLyapunovBlockTriangular(kind, B, R, &P2, o);
+    EXPECT_EQ(P1, P2);
+  }
+}
+
+TEST(BlockTriangularSolve, UnstableButUniqueSolvesTheEquation) {
+  // Decoupled unstable block (eigenvalue 0.5) next to a stable one: unique algebraic solution,
+  // not a covariance, with a warning (the dense solver's convention).
+  Matrix F(3, 3);
+  F << -1, 0.5, 0, 0, -2, 0, 0, 0, 0.5;
+  const Matrix Q = Matrix::Identity(3, 3);
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunovBlockTriangular(kC, F, Q, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_FALSE(s.stable);
+  EXPECT_FALSE(s.is_covariance);
+  EXPECT_FALSE(s.warnings.empty());
+  EXPECT_NEAR(P(2, 2), -1.0, 1e-15);  // 2 * 0.5 p + 1 = 0
+  EXPECT_LT(RelDiff(P, Dense(kC, F, Q)), 1e-14);
+}
+
+TEST(BlockTriangularSolve, NoUniqueSolutionAndBadInput) {
+  // Continuous: eigenvalues 1 and -1 in decoupled blocks; the cross block is structurally
+  // zero, but the solution is not unique (the dense solver's rule).
+  Matrix F(2, 2);
+  F << 1, 0, 0, -1;
+  Matrix P;
+  LyapunovSummary s = SolveLyapunovBlockTriangular(kC, F, Matrix::Identity(2, 2), &P);
+  EXPECT_EQ(s.status, SolveStatus::kNoUniqueSolution);
+  EXPECT_FALSE(s.offending_eigenvalues.empty());
+  EXPECT_FALSE(s.message.empty());
+  // Discrete: 2 * 0.5 = 1.
+  Matrix A(2, 2);
+  A << 2, 1, 0, 0.5;
+  s = SolveLyapunovBlockTriangular(kD, A, Matrix::Identity(2, 2), &P);
+  EXPECT_EQ(s.status, SolveStatus::kNoUniqueSolution);
+  // Random walk: 0 + 0 = 0.
+  s = SolveLyapunovBlockTriangular(kC, Matrix::Zero(1, 1), Matrix::Identity(1, 1), &P);
+  EXPECT_EQ(s.status, SolveStatus::kNoUniqueSolution);
+  // Non-symmetric Q: not applicable.
+  Matrix Qn(2, 2);
+  Qn << 1, 0.5, 0, 1;
+  s = SolveLyapunovBlockTriangular(kC, -Matrix::Identity(2, 2), Qn, &P);
+  EXPECT_EQ(s.status, SolveStatus::kNotApplicable);
+  // Programmer errors throw.
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, Matrix::Zero(2, 3), Qn, &P),
+               std::invalid_argument);
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, -Matrix::Identity(3, 3), Qn, &P),
+               std::invalid_argument);
+  Matrix Fnan = -Matrix::Identity(2, 2);
+  Fnan(0, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, Fnan, Matrix::Identity(2, 2), &P),
+               std::invalid_argument);
+  BlockTriangularOptions bad;
+  bad.num_threads = -1;
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, -Matrix::Identity(2, 2),
+                                            Matrix::Identity(2, 2), &P, bad),
+               std::invalid_argument);
+  EXPECT_THROW(PartialSteadyState(kC, -Matrix::Identity(2, 2), Matrix::Identity(3, 3)),
+               std::invalid_argument);
+  EXPECT_EQ(PartialSteadyState(kC, -Matrix::Identity(2, 2), Qn).status,
+            SolveStatus::kNotApplicable);
+}
+
+// ---- through LyapunovSolver ------------------------------------------------------------------
+
+TEST(BlockTriangularSolve, LyapunovSolverMethodAndAuto) {
+  LyapunovMethod m;
+  ASSERT_TRUE(FromString("block-triangular", &m));
+  EXPECT_EQ(m, LyapunovMethod::kBlockTriangular);
+  for (EquationKind kind : {kC, kD}) {
+    Matrix A, Q;
+    InsLike(kind, 2, 15, &A, &Q);  // 39 states
+    const Matrix Pd = Dense(kind, A, Q);
+    for (LyapunovMethod method : {LyapunovMethod::kBlockTriangular, LyapunovMethod::kAuto}) {
+      LyapunovOptions o;
+      o.method = method;
+      Matrix P;
+      const LyapunovSummary s = SolveLyapunov(kind, A, Q, &P, o);
+      ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+      EXPECT_EQ(s.method, LyapunovMethod::kBlockTriangular);  // auto: the structure pays
+      EXPECT_LT(s.relative_residual, 1e-14);
+      EXPECT_LT(RelDiff(P, Pd), 1e-10);
+      EXPECT_NE(s.BriefReport().find("block-triangular"), std::string::npos);
+    }
+    // A non-symmetric Q: auto falls back to dense, the explicit method refuses.
+    Matrix Qn = Q;
+    Qn(0, 1) += 1e-7;
+    LyapunovOptions o;
+    Matrix P;
+    EXPECT_EQ(SolveLyapunov(kind, A, Qn, &P, o).method, LyapunovMethod::kBartelsStewart);
+    o.method = LyapunovMethod::kBlockTriangular;
+    EXPECT_EQ(SolveLyapunov(kind, A, Qn, &P, o).status, SolveStatus::kNotApplicable);
+    // Generalized form: not applicable to the block method.
+    const Matrix E = Matrix::Identity(A.rows(), A.rows());
+    EXPECT_EQ(SolveLyapunov(kind, A, Q, &P, o, &E).status, SolveStatus::kNotApplicable);
+  }
+  // Dense irreducible A: auto stays dense.
+  const Matrix F = test::RandomStableContinuous(40, 3);
+  Matrix P;
+  EXPECT_EQ(SolveLyapunov(kC, F, test::RandomPsd(40, 3, 4), &P).method,
+            LyapunovMethod::kBartelsStewart);
+}
+
+// ---- partial steady state --------------------------------------------------------------------
+
+TEST(PartialSteadyState, SeedExample4_8) {
+  // x1_k = -x1_{k-1} + x2_{k-1}; x2_k = e^-1 x2_{k-1} + sqrt(1 - e^-2) w (ERRATA.md).
+  const double e1 = std::exp(-1.0);
+  Matrix A(2, 2);
+  A << -1, 1, 0, e1;
+  Matrix Q = Matrix::Zero(2, 2);
+  Q(1, 1) = 1.0 - e1 * e1;
+  const PartialSteadyStateResult r = PartialSteadyState(kD, A, Q);
+  ASSERT_EQ(r.status, SolveStatus::kSuccess) << r.message;
+  EXPECT_EQ(r.steady_states, std::vector<int>{1});
+  EXPECT_EQ(r.unsteady_states, std::vector<int>{0});
+  EXPECT_FALSE(r.complete());
+  ASSERT_EQ(r.P_steady.rows(), 1);
+  EXPECT_NEAR(r.P_steady(0, 0), 1.0, 1e-15);
+  EXPECT_NEAR(r.P(1, 1), 1.0, 1e-15);
+  const double p12 = e1 / (1.0 + e1);  // 0.26894...
+  EXPECT_NEAR(r.P(0, 1), p12, 1e-15);
+  EXPECT_NEAR(r.P(1, 0), p12, 1e-15);
+  EXPECT_NEAR(p12, 0.26894, 1e-5);
+  EXPECT_TRUE(r.determined(0, 1));
+  EXPECT_TRUE(r.determined(1, 1));
+  EXPECT_FALSE(r.determined(0, 0));
+  EXPECT_TRUE(std::isnan(r.P(0, 0)));
+  EXPECT_LT(r.relative_residual, 1e-15);
+  // Brute force: P_k = A P_{k-1} A^T + Q from P_0 = 0 (the seed's recursion). P12 and P22
+  // settle at the values above, P11 grows without bound.
+  Matrix Pk = Matrix::Zero(2, 2);
+  for (int k = 0; k < 200; ++k) Pk = A * Pk * A.transpose() + Q;
+  EXPECT_NEAR(Pk(1, 1), 1.0, 1e-12);
+  EXPECT_NEAR(Pk(0, 1), p12, 1e-12);
+  EXPECT_GT(Pk(0, 0), 50.0);
+}
+
+TEST(PartialSteadyState, IntegratedGaussMarkovContinuous) {
+  // x1' = x2 (random walk driven by), x2' = -b x2 + w: P22 = q/(2b), P12 = q/(2b^2), P11 none.
+  const double b = 0.7, q = 0.3;
+  Matrix F(2, 2);
+  F << 0, 1, 0, -b;
+  Matrix Q = Matrix::Zero(2, 2);
+  Q(1, 1) = q;
+  const PartialSteadyStateResult r = PartialSteadyState(kC, F, Q);
+  ASSERT_EQ(r.status, SolveStatus::kSuccess);
+  EXPECT_EQ(r.steady_states, std::vector<int>{1});
+  EXPECT_EQ(r.unsteady_states, std::vector<int>{0});
+  EXPECT_NEAR(r.P(1, 1), q / (2 * b), 1e-15);
+  EXPECT_NEAR(r.P(0, 1), q / (2 * b * b), 1e-15);
+  EXPECT_FALSE(r.determined(0, 0));
+}
+
+TEST(PartialSteadyState, StableDrivenByRandomWalkHasNone) {
+  // x1' = -x1 + x2, x2' = w (random walk): neither variance settles.
+  Matrix F(2, 2);
+  F << -1, 1, 0, 0;
+  const PartialSteadyStateResult r = PartialSteadyState(kC, F, Matrix::Identity(2, 2));
+  ASSERT_EQ(r.status, SolveStatus::kSuccess);
+  EXPECT_TRUE(r.steady_states.empty());
+  EXPECT_EQ(r.unsteady_states, (std::vector<int>{0, 1}));
+  EXPECT_EQ(r.P_steady.size(), 0);
+  EXPECT_FALSE(r.determined.any());
+}
+
+TEST(PartialSteadyState, DecoupledUnstableBlocksAgainstDenseSubproblem) {
+  for (EquationKind kind : {kC, kD}) {
+    SCOPED_TRACE(ToString(kind));
+    // A stable INS-like part (45 states) plus, decoupled, a random walk / unit-circle state,
+    // an unstable 2x2 block and a slowly stable state, shuffled.
+    Matrix As, Qs;
+    InsLike(kind, 3, 12, &As, &Qs);
+    const int ns = static_cast<int>(As.rows()), n = ns + 4;
+    Matrix A = Matrix::Zero(n, n), Q = Matrix::Zero(n, n);
+    A.topLeftCorner(ns, ns) = As;
+    Q.topLeftCorner(ns, ns) = Qs;
+    if (kind == kC) {
+      A(ns, ns) = 0.0;  // random walk
+      A.block(ns + 1, ns + 1, 2, 2) << 0.2, 1.0, -1.0, 0.2;  // unstable oscillator
+    } else {
+      A(ns, ns) = 1.0;
+      A.block(ns + 1, ns + 1, 2, 2) << 0.9, 0.6, -0.6, 0.9;  // |l| > 1
+    }
+    A(ns + 3, ns + 3) = kind == kC ? -0.5 : 0.5;  // stable, decoupled
+    Q.bottomRightCorner(4, 4) = Matrix::Identity(4, 4);
+    Matrix Ap = A, Qp = Q;
+    // Shuffle and remember where the states went.
+    std::vector<int> perm(n);
+    std::iota(perm.begin(), perm.end(), 0);
+    std::mt19937 rng(11);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    for (int c = 0; c < n; ++c)
+      for (int r = 0; r < n; ++r) Ap(r, c) = A(perm[r], perm[c]), Qp(r, c) = Q(perm[r], perm[c]);
+    const PartialSteadyStateResult res = PartialSteadyState(kind, Ap, Qp);
+    ASSERT_EQ(res.status, SolveStatus::kSuccess) << res.message;
+    std::vector<int> expect_unsteady;
+    for (int k = 0; k < n; ++k)
+      if (perm[k] >= ns && perm[k] <= ns + 2) expect_unsteady.push_back(k);
+    EXPECT_EQ(res.unsteady_states, expect_unsteady);
+    EXPECT_EQ(static_cast<int>(res.steady_states.size()), ns + 1);
+    // The steady part equals the dense solution of the stable subproblem.
+    Matrix Astab(ns + 1, ns + 1), Qstab(ns + 1, ns + 1);
+    const auto& S = res.steady_states;
+    for (int c = 0; c <= ns; ++c)
+      for (int r = 0; r <= ns; ++r) Astab(r, c) = Ap(S[r], S[c]), Qstab(r, c) = Qp(S[r], S[c]);
+    EXPECT_LT(RelDiff(res.P_steady, Dense(kind, Astab, Qstab)), 1e-10);
+    EXPECT_LT(res.relative_residual, 1e-14);
+    // Cross blocks with the unstable states: zero forcing, so determined (= 0) exactly when
+    // the pair operator is stable. Continuous: -0.5 + 0.2 < 0 yes, -0.5 + 0 < 0 yes;
+    // discrete: 0.5 * 1.08 < 1 yes, 0.5 * 1 < 1 yes. Random walk with itself: no.
+    for (int a : res.unsteady_states) {
+      EXPECT_FALSE(res.determined(a, a));
+      EXPECT_TRUE(std::isnan(res.P(a, a)));
+    }
+    int slow = -1;
+    for (int k = 0; k < n; ++k)
+      if (perm[k] == ns + 3) slow = k;
+    for (int a : res.unsteady_states) {
+      EXPECT_TRUE(res.determined(slow, a));
+      EXPECT_EQ(res.P(slow, a), 0.0);
+    }
+    // A stable state with a fast eigenvalue next to the unstable oscillator: the pair
+    // -1/tau + 0.2 can be > 0 for slow sensors (tau > 5 s), so those cross blocks stay
+    // undetermined while the sensors themselves are steady.
+    if (kind == kC) {
+      int undetermined_cross = 0;
+      for (int a : res.steady_states)
+        for (int b : res.unsteady_states)
+          if (!res.determined(a, b)) ++undetermined_cross;
+      EXPECT_GT(undetermined_cross, 0);
+    }
+  }
+}
+
+TEST(PartialSteadyState, StableModelIsComplete) {
+  Matrix A, Q;
+  int K;
+  RandomBlockTriangular(kD, 40, 9, &A, &Q, &K);
+  const PartialSteadyStateResult r = PartialSteadyState(kD, A, Q);
+  ASSERT_EQ(r.status, SolveStatus::kSuccess);
+  EXPECT_TRUE(r.complete());
+  EXPECT_TRUE(r.determined.all());
+  EXPECT_LT(RelDiff(r.P, Dense(kD, A, Q)), 1e-11);
+  EXPECT_EQ(r.P_steady, r.P);
+}
+
+}  // namespace
+}  // namespace covprop

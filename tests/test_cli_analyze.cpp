@@ -1,0 +1,227 @@
+// Command tests of `covprop analyze`: sigma CSV against closed forms (random walk
+// P = P0 + q t, first-order Gauss-Markov), the error budget (parts sum to sigma^2, the P0 and
+// noise parts equal their closed forms), JSON, the plot (or the note without gnuplot), a
+// trajectory run of the 69-state INS model, and bad inputs (exit 2, one line, no files).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli_test_support.hpp"
+
+namespace covprop {
+namespace {
+
+using test::Contains;
+using test::ExpectOneErrorLine;
+using test::JsonNumber;
+using test::ReadText;
+using test::RunResult;
+
+const char* kModel = R"(name: walk_and_gm
+dt: 0.5
+duration: 10
+blocks:
+  - name: walk
+    type: custom
+    states: [x]
+    units: [m]
+    F: [[0.0]]
+    G: [[1.0]]
+    Qc: [[0.3]]
+    noises: [w]
+    initial_sigma: [2.0]
+  - name: gm
+    type: custom
+    states: [y]
+    units: [m/s]
+    F: [[-0.5]]
+    G: [[1.0]]
+    Qc: [[0.8]]
+    noises: [v]
+    initial_sigma: [0.1]
+)";
+
+std::vector<std::vector<std::string>> Csv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> fields;
+    std::stringstream ss(line);
+    std::string f;
+    while (std::getline(ss, f, ',')) fields.push_back(f);
+    rows.push_back(fields);
+  }
+  return rows;
+}
+
+double WalkVar(double t) { return 4.0 + 0.3 * t; }
+double GmVar(double t) {  // tau = 2: e^{-t} P0 + (q tau / 2)(1 - e^{-t})
+  return std::exp(-t) * 0.01 + 0.8 * (1 - std::exp(-t));
+}
+
+class CliAnalyzeTest : public test::CliFixture {
+ protected:
+  void SetUp() override {
+    CliFixture::SetUp();
+    if (IsSkipped()) return;
+    model_ = WriteText("model.yaml", kModel);
+  }
+  void ExpectBadInput(const std::vector<std::string>& args, const std::string& part) {
+    const RunResult r = Run(args);
+    EXPECT_EQ(r.code, 2) << r.err;
+    ExpectOneErrorLine(r);
+    EXPECT_TRUE(Contains(r.err, part)) << "expected '" << part << "' in: " << r.err;
+    EXPECT_FALSE(Exists(PathOf("s.csv")) || Exists(PathOf("b.csv"))) << r.err;
+  }
+  std::string model_;
+};
+
+TEST_F(CliAnalyzeTest, SigmasAndBudgetMatchClosedForms) {
+  const RunResult r = Run({"analyze", model_, "--csv", PathOf("s.csv"), "--budget",
+                           PathOf("b.csv"), "--record-every", "1"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "walk.x")) << r.out;
+  EXPECT_TRUE(Contains(r.out, "error budget")) << r.out;
+  const auto rows = Csv(ReadText(PathOf("s.csv")));
+  ASSERT_EQ(rows.size(), 12u);  // header + t = 0, 1, ..., 10
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"time", "walk.x", "gm.y"}));
+  for (size_t k = 1; k < rows.size(); ++k) {
+    const double t = std::stod(rows[k][0]);
+    EXPECT_NEAR(t, static_cast<double>(k - 1), 1e-12);
+    EXPECT_NEAR(std::stod(rows[k][1]), std::sqrt(WalkVar(t)), 1e-9) << t;
+    EXPECT_NEAR(std::stod(rows[k][2]), std::sqrt(GmVar(t)), 1e-9) << t;
+  }
+  // Budget: at every epoch, the variances of a state sum to sigma^2; at t = 10 the walk's
+  // parts are P0 = 4 and the noise q t = 3.
+  const auto b = Csv(ReadText(PathOf("b.csv")));
+  ASSERT_GT(b.size(), 2u);
+  EXPECT_EQ(b[0], (std::vector<std::string>{"time", "state", "unit", "sigma", "source",
+                                             "variance", "percent"}));
+  std::map<std::pair<std::string, std::string>, double> sum;
+  std::map<std::pair<std::string, std::string>, double> sigma;
+  for (size_t k = 1; k < b.size(); ++k) {
+    ASSERT_EQ(b[k].size(), 7u);
+    const auto key = std::make_pair(b[k][0], b[k][1]);
+    sum[key] += std::stod(b[k][5]);
+    sigma[key] = std::stod(b[k][3]);
+    if (std::abs(std::stod(b[k][0]) - 10.0) < 1e-12 && b[k][1] == "walk.x") {
+      if (b[k][4] == "P0:walk") EXPECT_NEAR(std::stod(b[k][5]), 4.0, 1e-9);
+      if (Contains(b[k][4], "noise:")) {
+        const double v = std::stod(b[k][5]);
+        EXPECT_TRUE(std::abs(v - 3.0) < 1e-9 || std::abs(v) < 1e-15) << b[k][4] << " " << v;
+      }
+    }
+  }
+  for (const auto& [key, s] : sum) EXPECT_NEAR(s, sigma[key] * sigma[key], 1e-8 * s);
+}
+
+TEST_F(CliAnalyzeTest, JsonAndDefaultsFromTheModelFile) {
+  const RunResult r = Run({"analyze", model_, "--duration", "4", "--dt", "0.25", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"kind\": \"analyze\"")) << r.out;
+  EXPECT_EQ(JsonNumber(r.out, "steps"), 16);
+  EXPECT_EQ(JsonNumber(r.out, "n"), 2);
+  EXPECT_LT(JsonNumber(r.out, "budget_check"), 1e-12);
+  EXPECT_NEAR(JsonNumber(r.out, "walk.x"), std::sqrt(WalkVar(4)), 1e-9);
+  EXPECT_NEAR(JsonNumber(r.out, "gm.y"), std::sqrt(GmVar(4)), 1e-9);
+}
+
+TEST_F(CliAnalyzeTest, PlotWithOrWithoutGnuplot) {
+  const std::string svg = PathOf("sigma.svg");
+  const RunResult r = Run({"analyze", model_, "--plot", svg});
+  ASSERT_EQ(r.code, 0) << r.err;
+  if (Contains(r.err, "gnuplot is not installed")) {
+    EXPECT_FALSE(Exists(svg));
+  } else {
+    ASSERT_TRUE(Exists(svg)) << r.err;
+    EXPECT_TRUE(Contains(ReadText(svg), "<svg"));
+    EXPECT_TRUE(Contains(r.out, "plot: " + svg));
+  }
+  // Without gnuplot on PATH: a note, exit 0, no plot.
+  const char* old = std::getenv("PATH");
+  const std::string saved = old ? old : "";
+  ::setenv("PATH", "/nonexistent-covprop-test", 1);
+  const RunResult n = Run({"analyze", model_, "--plot", PathOf("none.png")});
+  ::setenv("PATH", saved.c_str(), 1);
+  EXPECT_EQ(n.code, 0) << n.err;
+  EXPECT_TRUE(Contains(n.err, "gnuplot is not installed")) << n.err;
+  EXPECT_FALSE(Exists(PathOf("none.png")));
+}
+
+TEST_F(CliAnalyzeTest, TrajectoryRunOfTheInsModel) {
+  const std::string ins = std::string(COVPROP_SOURCE_DIR) + "/examples/models/ins69.yaml";
+  // The model's own operating point (stationary, level, heading north, 45 deg): the trajectory
+  // run must reproduce the time-invariant one. Heading east while accelerating at 3 m/s^2
+  // (scale-factor and misalignment errors then act) changes it; a yaw alone would not, since
+  // the model's horizontal errors are isotropic.
+  const double lat = M_PI / 4, omega = 7.292115e-5, g = 9.80665;
+  auto traj = [&](double yaw, double fx = 0.0) {
+    std::ostringstream s;
+    s.precision(17);
+    s << "time,f_x,f_y,f_z,w_x,w_y,w_z,roll,pitch,yaw,v_N,v_E,v_D,lat,lon,h\n";
+    for (int k = 0; k <= 4; ++k) {
+      const double wn = omega * std::cos(lat), wd = -omega * std::sin(lat);
+      const double c = std::cos(yaw), sn = std::sin(yaw);
+      s << 0.5 * k << "," << fx << ",0," << -g << "," << c * wn << "," << -sn * wn << ","
+        << wd << ",0,0," << yaw << ",0,0,0," << lat << ",0,0\n";
+    }
+    return s.str();
+  };
+  const auto t0 = WriteText("north.csv", traj(0));
+  const auto t90 = WriteText("east.csv", traj(M_PI / 2, 3.0));
+  const std::vector<std::string> base = {"analyze", ins, "--duration", "2", "--dt", "0.1",
+                                         "--json"};
+  auto with = [&](const std::string& file) {
+    auto a = base;
+    a.insert(a.end(), {"--trajectory", file});
+    return a;
+  };
+  const RunResult plain = Run(base), north = Run(with(t0)), east = Run(with(t90));
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  ASSERT_EQ(north.code, 0) << north.err;
+  ASSERT_EQ(east.code, 0) << east.err;
+  EXPECT_GE(JsonNumber(north.out, "discretizations"), 4);
+  for (const char* s : {"nav.r.N", "nav.v.E", "nav.psi.D"}) {
+    const double p = JsonNumber(plain.out, s), n = JsonNumber(north.out, s);
+    ASSERT_TRUE(std::isfinite(p) && p > 0) << s << plain.out;
+    EXPECT_NEAR(n / p, 1.0, 1e-6) << s;
+  }
+  EXPECT_GT(std::abs(JsonNumber(east.out, "nav.v.E") / JsonNumber(plain.out, "nav.v.E") - 1),
+            1e-3);
+  // A model without an ins block cannot follow a trajectory.
+  ExpectBadInput({"analyze", model_, "--trajectory", t0, "--csv", PathOf("s.csv")},
+                 "ins block");
+  // A malformed trajectory is named with its line.
+  const auto bad = WriteText("bad.csv", traj(0) + "9,1,2\n");
+  ExpectBadInput({"analyze", ins, "--duration", "1", "--dt", "0.1", "--trajectory", bad},
+                 "bad.csv:7: row has 3 columns");
+}
+
+TEST_F(CliAnalyzeTest, BadInputs) {
+  const std::string s = PathOf("s.csv");
+  ExpectBadInput({"analyze", PathOf("missing.yaml"), "--csv", s}, "missing.yaml");
+  ExpectBadInput({"analyze", model_, "--duration", "abc", "--csv", s}, "--duration");
+  ExpectBadInput({"analyze", model_, "--duration", "-1", "--csv", s}, "--duration");
+  ExpectBadInput({"analyze", model_, "--duration", "nan", "--csv", s}, "--duration");
+  ExpectBadInput({"analyze", model_, "--dt", "0", "--csv", s}, "--dt");
+  ExpectBadInput({"analyze", model_, "--duration", "1.3", "--dt", "0.5", "--csv", s},
+                 "whole number");
+  ExpectBadInput({"analyze", model_, "--record-every", "0.3", "--csv", s}, "--record-every");
+  ExpectBadInput({"analyze", model_, "--plot", PathOf("x.jpg"), "--csv", s}, ".png or .svg");
+  ExpectBadInput({"analyze", model_, "--csv", PathOf("nodir/s.csv")}, "nodir");
+  const auto broken = WriteText("broken.yaml", "name: x\nblocks:\n  - name: a\n    type: nope\n");
+  ExpectBadInput({"analyze", broken, "--duration", "1", "--dt", "1", "--csv", s}, "broken.yaml:");
+  const auto no_dt = WriteText("nodt.yaml", std::string(kModel).replace(
+                                                std::string(kModel).find("dt: 0.5\n"), 8, ""));
+  ExpectBadInput({"analyze", no_dt, "--csv", s}, "--dt is required");
+}
+
+}  // namespace
+}  // namespace covprop
