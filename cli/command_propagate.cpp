@@ -102,6 +102,7 @@ int RunPropagate(const PropagateArgs& args) {
       CallRejectingBadInput([&] { return Propagate(Phi, Qd, &P, steps, PropagationOptions{}); });
   const int n = static_cast<int>(Phi.rows());
   for (const std::string& w : summary.warnings) PrintWarning(w);
+  if (summary.status == PropagationStatus::kCancelled) ThrowIfInterrupted();
   if (summary.status != PropagationStatus::kSuccess) {
     if (args.json) std::cout << SummaryJson(summary, args, n, steps) << std::flush;
     PrintError("propagation failed: " + summary.message);

@@ -9,6 +9,7 @@
 #include <string>
 #include <utility>
 
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/validation.hpp"
 
 namespace covprop {
@@ -405,6 +406,12 @@ PropagationSummary BlockPropagator::Run(Matrix* P, long long steps) {
   }
   long long done = 0;
   for (; done < steps; ++done) {
+    if ((done & 1023) == 0 && CancellationRequested()) {  // SIGINT: stop between steps
+      summary.status = PropagationStatus::kCancelled;
+      summary.message = "cancelled after " + std::to_string(done) + " of " +
+                        std::to_string(steps) + " steps";
+      break;
+    }
     if (!Step(*P, &next_)) {
       summary.status = PropagationStatus::kOverflow;
       summary.message = "P became non-finite at step " + std::to_string(done + 1) + " of " +

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "covprop/core/block_sparse.hpp"
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/validation.hpp"
 #include "covprop/solvers/block_propagation.hpp"
 
@@ -16,6 +17,8 @@ const char* ToString(PropagationStatus status) {
       return "success";
     case PropagationStatus::kOverflow:
       return "overflow";
+    case PropagationStatus::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -61,6 +64,12 @@ PropagationSummary PropagateDense(const Matrix& Phi, const Matrix& Qd, Matrix* P
   Matrix t(n, n), next(n, n);  // the only buffers; nothing is allocated in the loop
   long long done = 0;
   for (; done < steps; ++done) {
+    if ((done & 1023) == 0 && CancellationRequested()) {
+      summary.status = PropagationStatus::kCancelled;
+      summary.message = "cancelled after " + std::to_string(done) + " of " +
+                        std::to_string(steps) + " steps";
+      break;
+    }
     t.noalias() = Phi * p;
     next = Qd;
     next.noalias() += t * Phi.transpose();

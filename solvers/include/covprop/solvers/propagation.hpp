@@ -17,6 +17,7 @@ namespace covprop {
 enum class PropagationStatus {
   kSuccess,   ///< all steps done, P finite
   kOverflow,  ///< P became non-finite; P holds the last finite iterate
+  kCancelled, ///< covprop::RequestCancellation() (SIGINT) stopped the loop; P holds the last iterate
 };
 const char* ToString(PropagationStatus status);
 
