@@ -652,9 +652,10 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   // block diagonal after a permutation), so a sparse Q costs no O(n^3).
   bool q_psd = false;
   if (symmetric) {
-    const double delta =
-        64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() *
-        Q.cwiseAbs().colwise().sum().maxCoeff();
+    // (Eigen's maxCoeff() asserts on an empty matrix: n = 0 is a valid, trivially PSD problem.)
+    const double q_norm1 = n == 0 ? 0.0 : Q.cwiseAbs().colwise().sum().maxCoeff();
+    const double delta = 64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() *
+                         q_norm1;
     q_psd = n == 0 || IsPositiveSemidefiniteByComponents(Q, delta);
   }
   summary.is_covariance = summary.stable && symmetric && q_psd;

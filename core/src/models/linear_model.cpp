@@ -23,6 +23,12 @@ void RequireUnique(const std::vector<std::string>& names, const char* what) {
       throw std::invalid_argument(std::string(what) + " '" + n + "' is named twice");
 }
 
+// out(r, c ...) = block, skipped when the block is empty: a corner of an empty matrix would
+// offset its null data pointer (undefined behaviour, found by the fuzzer).
+void Place(Matrix* out, Eigen::Index r, Eigen::Index c, const Matrix& block) {
+  if (block.size() > 0) out->block(r, c, block.rows(), block.cols()) = block;
+}
+
 std::string Prefixed(const std::string& prefix, const std::string& name) {
   return prefix.empty() ? name : prefix + "." + name;
 }
@@ -74,20 +80,20 @@ LinearModel Stack(const LinearModel& a, const LinearModel& b, const std::string&
   const Eigen::Index ma = a.num_noises(), mb = b.num_noises();
   const Eigen::Index pa = a.num_outputs(), pb = b.num_outputs();
   out.F = Matrix::Zero(na + nb, na + nb);
-  out.F.topLeftCorner(na, na) = a.F;
-  out.F.bottomRightCorner(nb, nb) = b.F;
+  Place(&out.F, 0, 0, a.F);
+  Place(&out.F, na, na, b.F);
   out.G = Matrix::Zero(na + nb, ma + mb);
-  out.G.topLeftCorner(na, ma) = a.G;
-  out.G.bottomRightCorner(nb, mb) = b.G;
+  Place(&out.G, 0, 0, a.G);
+  Place(&out.G, na, ma, b.G);
   out.Qc = Matrix::Zero(ma + mb, ma + mb);
-  out.Qc.topLeftCorner(ma, ma) = a.Qc;
-  out.Qc.bottomRightCorner(mb, mb) = b.Qc;
+  Place(&out.Qc, 0, 0, a.Qc);
+  Place(&out.Qc, ma, ma, b.Qc);
   out.H = Matrix::Zero(pa + pb, na + nb);
-  if (pa) out.H.topLeftCorner(pa, na) = a.H;
-  if (pb) out.H.bottomRightCorner(pb, nb) = b.H;
+  if (pa) Place(&out.H, 0, 0, a.H);
+  if (pb) Place(&out.H, pa, na, b.H);
   out.R = Matrix::Zero(pa + pb, pa + pb);
-  out.R.topLeftCorner(pa, pa) = a.R;
-  out.R.bottomRightCorner(pb, pb) = b.R;
+  Place(&out.R, 0, 0, a.R);
+  Place(&out.R, pa, pa, b.R);
   out.noise_names = a.noise_names;
   for (const std::string& n : b.noise_names) out.noise_names.push_back(Prefixed(prefix, n));
   out.output_names = a.output_names;

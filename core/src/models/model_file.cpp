@@ -53,9 +53,28 @@ const char* KindOf(const YAML::Node& node) {
   }
 }
 
+// Every message is one line whatever the file holds: control characters that a key, a name or
+// a YAML error message may carry (newlines, NUL, ...) are written as \xHH (found by the fuzzer).
+InputError OneLineInputError(const std::string& file, long line, const std::string& problem) {
+  std::string text;
+  text.reserve(problem.size());
+  for (const char c : problem) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      static const char kHex[] = "0123456789abcdef";
+      text += "\\x";
+      text += kHex[u >> 4];
+      text += kHex[u & 15];
+    } else {
+      text += c;
+    }
+  }
+  return InputError(file, line, text);
+}
+
 [[noreturn]] void FailAt(const std::string& file, long line, const std::string& key,
                          const std::string& problem) {
-  throw InputError(file, line, "key '" + key + "': " + problem);
+  throw OneLineInputError(file, line, "key '" + key + "': " + problem);
 }
 
 std::string Num(double v) {
@@ -1095,8 +1114,9 @@ class Assembler {
     auto grow = [](const Matrix& a, const Matrix& b, Eigen::Index r0, Eigen::Index c0,
                    Eigen::Index r1, Eigen::Index c1) {
       Matrix out = Matrix::Zero(r0 + r1, c0 + c1);
-      out.topLeftCorner(r0, c0) = a;
-      out.bottomRightCorner(r1, c1) = b;
+      // Only non-empty corners: a corner of an empty matrix offsets its null data pointer (UB).
+      if (r0 > 0 && c0 > 0) out.topLeftCorner(r0, c0) = a;
+      if (r1 > 0 && c1 > 0) out.bottomRightCorner(r1, c1) = b;
       return out;
     };
     M.F = grow(M.F, B.F, n0, n0, n, n);
@@ -1227,7 +1247,7 @@ void ForEachEntry(MapReader& top, const std::string& key,
 }
 
 LoadedModel Load(const YAML::Node& root, const std::string& file) {
-  if (!root.IsDefined() || root.IsNull()) throw InputError(file, 1, "key 'name': the file is empty");
+  if (!root.IsDefined() || root.IsNull()) throw OneLineInputError(file, 1, "key 'name': the file is empty");
   MapReader top(file, root, "");
   Assembler a(file);
   LoadedModel& out = a.out();
@@ -1257,25 +1277,25 @@ LoadedModel LoadModelString(const std::string& text, const std::string& source_n
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     const long line = e.mark.is_null() ? 0 : static_cast<long>(e.mark.line) + 1;
-    throw InputError(source_name, line, "YAML syntax error: " + e.msg);
+    throw OneLineInputError(source_name, line, "YAML syntax error: " + e.msg);
   }
   try {
     return Load(root, source_name);
   } catch (const YAML::Exception& e) {
     // A yaml-cpp failure the readers did not anticipate: still one line with the place.
     const long line = e.mark.is_null() ? 0 : static_cast<long>(e.mark.line) + 1;
-    throw InputError(source_name, line, "YAML error: " + e.msg);
+    throw OneLineInputError(source_name, line, "YAML error: " + e.msg);
   } catch (const std::out_of_range& e) {
-    throw InputError(source_name, 0, std::string("model: ") + e.what());
+    throw OneLineInputError(source_name, 0, std::string("model: ") + e.what());
   }
 }
 
 LoadedModel LoadModelFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "cannot open the model file");
+  if (!in) throw OneLineInputError(path, 0, "cannot open the model file");
   std::ostringstream text;
   text << in.rdbuf();
-  if (in.bad()) throw InputError(path, 0, "cannot read the model file");
+  if (in.bad()) throw OneLineInputError(path, 0, "cannot read the model file");
   return LoadModelString(text.str(), path);
 }
 
