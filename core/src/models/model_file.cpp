@@ -1287,6 +1287,10 @@ LoadedModel LoadModelString(const std::string& text, const std::string& source_n
     throw OneLineInputError(source_name, line, "YAML error: " + e.msg);
   } catch (const std::out_of_range& e) {
     throw OneLineInputError(source_name, 0, std::string("model: ") + e.what());
+  } catch (const std::domain_error& e) {
+    // A model the library cannot build as given (e.g. a non-stationary AR block asked for its
+    // stationary covariance): bad input too, found by the fuzzer.
+    throw OneLineInputError(source_name, 0, std::string("model: ") + e.what());
   }
 }
 
