@@ -76,12 +76,12 @@ inline void ExpectOneErrorLine(const RunResult& r) {
   EXPECT_EQ(r.err.rfind("covprop: ", 0), 0u) << "stderr: " << r.err;
 }
 
-// Runs covprop with `args`; the capture files live in `dir` and are removed afterwards.
-inline RunResult RunCovprop(const fs::path& dir, const std::vector<std::string>& args) {
-  RunResult r;
 #ifdef COVPROP_CLI_PATH
-  const std::string out_path = (dir / "stdout.txt").string();
-  const std::string err_path = (dir / "stderr.txt").string();
+// Starts covprop with `args`: stdin /dev/null, stdout and stderr to the given files. `in_child`
+// runs in the child just before exec (environment, resource limits). Returns the child's pid
+// (<= 0 when fork failed; a child that cannot exec exits 127).
+inline pid_t SpawnCovprop(const std::vector<std::string>& args, const std::string& out_path,
+                          const std::string& err_path, void (*in_child)() = nullptr) {
   std::vector<std::string> all = {COVPROP_CLI_PATH};
   all.insert(all.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -96,10 +96,23 @@ inline RunResult RunCovprop(const fs::path& dir, const std::vector<std::string>&
     ::dup2(in, 0);
     ::dup2(out, 1);
     ::dup2(err, 2);
+    if (in_child) in_child();
     ::execv(argv[0], argv.data());
     ::_exit(127);
   }
   EXPECT_GT(pid, 0) << "fork failed";
+  return pid;
+}
+#endif
+
+// Runs covprop with `args`; the capture files live in `dir` and are removed afterwards.
+inline RunResult RunCovprop(const fs::path& dir, const std::vector<std::string>& args) {
+  RunResult r;
+#ifdef COVPROP_CLI_PATH
+  const std::string out_path = (dir / "stdout.txt").string();
+  const std::string err_path = (dir / "stderr.txt").string();
+  const pid_t pid = SpawnCovprop(args, out_path, err_path);
+  if (pid <= 0) return r;
   int status = 0;
   ::waitpid(pid, &status, 0);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);

@@ -63,6 +63,15 @@ struct GuardedResult {
   std::string err;
 };
 
+// In the child before exec: one BLAS thread, and an address-space limit (not under ASan).
+void LimitChild() {
+  ::setenv("OPENBLAS_NUM_THREADS", "1", 1);
+  if (!kSanitized) {
+    struct rlimit limit {kAddressSpaceLimit, kAddressSpaceLimit};
+    ::setrlimit(RLIMIT_AS, &limit);
+  }
+}
+
 // Runs covprop with `args` in `dir`: stdin /dev/null, stdout/stderr captured, one BLAS thread,
 // an address-space limit (not under ASan), killed at the deadline. With `interrupt_after` > 0
 // it gets SIGINT that many seconds after the start (`interrupts` times, 0.2 s apart).
@@ -72,29 +81,7 @@ GuardedResult RunGuarded(const fs::path& dir, const std::vector<std::string>& ar
 #ifdef COVPROP_CLI_PATH
   const std::string out_path = (dir / "guarded_stdout.txt").string();
   const std::string err_path = (dir / "guarded_stderr.txt").string();
-  std::vector<std::string> all = {COVPROP_CLI_PATH};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int in = ::open("/dev/null", O_RDONLY);
-    const int out = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (in < 0 || out < 0 || err < 0) ::_exit(127);
-    ::dup2(in, 0);
-    ::dup2(out, 1);
-    ::dup2(err, 2);
-    ::setenv("OPENBLAS_NUM_THREADS", "1", 1);
-    if (!kSanitized) {
-      struct rlimit limit {kAddressSpaceLimit, kAddressSpaceLimit};
-      ::setrlimit(RLIMIT_AS, &limit);
-    }
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  EXPECT_GT(pid, 0) << "fork failed";
+  const pid_t pid = covprop::test::SpawnCovprop(args, out_path, err_path, &LimitChild);
   if (pid <= 0) return r;
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();

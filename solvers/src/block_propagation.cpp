@@ -556,18 +556,7 @@ PropagationSummary BlockPropagator::Propagate(BlockSparseMatrix* P, long long st
 PropagationSummary PropagateBlockSparse(const Matrix& Phi, const Matrix& Qd, Matrix* P,
                                         long long steps, const BlockPartition* partition,
                                         const BlockPropagatorOptions& options) {
-  if (!P) throw std::invalid_argument("Propagate: P must not be null");
-  if (Phi.rows() != Phi.cols())
-    throw std::invalid_argument("Phi must be square, but it is " + SizeText(Phi));
-  if (Phi.rows() == 0) throw std::invalid_argument("Phi is empty (0 x 0)");
-  if (Qd.rows() != Phi.rows() || Qd.cols() != Phi.cols())
-    throw std::invalid_argument("Qd is " + SizeText(Qd) + " but Phi is " + SizeText(Phi));
-  if (P->rows() != Phi.rows() || P->cols() != Phi.cols())
-    throw std::invalid_argument("P0 is " + SizeText(*P) + " but Phi is " + SizeText(Phi));
-  if (steps < 0) throw std::invalid_argument("steps must be >= 0, got " + std::to_string(steps));
-  RequireFinite(Phi, "Phi");
-  RequireFinite(Qd, "Qd");
-  RequireFinite(*P, "P0");
+  RequirePropagationInputs(Phi, Qd, P, steps);
   if (!IsExactlySymmetric(Qd) || !IsExactlySymmetric(*P))
     throw std::invalid_argument("the block-sparse kernel needs an exactly symmetric P0 and Qd");
   const BlockPartition part = partition ? *partition : DetectPartition(Phi);

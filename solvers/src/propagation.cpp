@@ -35,10 +35,8 @@ const char* ToString(PropagationMethod method) {
   return "unknown";
 }
 
-namespace {
-
-PropagationSummary PropagateDense(const Matrix& Phi, const Matrix& Qd, Matrix* P,
-                                  long long steps) {
+void RequirePropagationInputs(const Matrix& Phi, const Matrix& Qd, const Matrix* P,
+                              long long steps) {
   if (!P) throw std::invalid_argument("Propagate: P must not be null");
   if (Phi.rows() != Phi.cols())
     throw std::invalid_argument("Phi must be square, but it is " + SizeText(Phi));
@@ -51,6 +49,13 @@ PropagationSummary PropagateDense(const Matrix& Phi, const Matrix& Qd, Matrix* P
   RequireFinite(Phi, "Phi");
   RequireFinite(Qd, "Qd");
   RequireFinite(*P, "P0");
+}
+
+namespace {
+
+PropagationSummary PropagateDense(const Matrix& Phi, const Matrix& Qd, Matrix* P,
+                                  long long steps) {
+  RequirePropagationInputs(Phi, Qd, P, steps);
 
   PropagationSummary summary;
   summary.symmetric = IsExactlySymmetric(Qd) && IsExactlySymmetric(*P);

@@ -69,6 +69,11 @@ struct PropagationOptions {
 /// entries finite, steps >= 0, P not null. steps = 0 leaves P unchanged.
 PropagationSummary Propagate(const Matrix& Phi, const Matrix& Qd, Matrix* P, long long steps);
 
+/// The argument checks every propagation entry point shares: P not null, Phi n x n with n >= 1,
+/// Qd and *P n x n, steps >= 0, all entries finite; else std::invalid_argument naming the problem.
+void RequirePropagationInputs(const Matrix& Phi, const Matrix& Qd, const Matrix* P,
+                              long long steps);
+
 /// As above with a choice of kernel. The block-sparse kernel (block_propagation.hpp) gives the
 /// dense result to rounding (~1e-15 relative) and keeps P exactly symmetric. Throws
 /// std::invalid_argument as above, for block_sizes not summing to n, and for kBlockSparse with
