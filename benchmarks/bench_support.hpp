@@ -78,7 +78,7 @@ benchmark::internal::Benchmark* Configure(benchmark::internal::Benchmark* b,
                                           const std::vector<int>& sizes);
 
 /// Registers the reference cases for every size: sb03md, sb03md_sep, sb03md_fact_f, sb03od,
-/// lapack_trsyl, dgees, dgemm.
+/// lapack_trsyl, dgees, dgemm; and once stream/triad (memory bandwidth, bytes/s counter).
 void RegisterReferenceBenchmarks(const std::vector<int>& sizes);
 
 /// Registers the discretization (covprop::Discretize, Van Loan) and dense propagation

@@ -14,7 +14,8 @@
 /// Propagation counters: flops = 4 n^3 per step (two n x n products; the addition is O(n^2)) as
 /// a rate (flop/s), relative_diff (||P_covprop - P_dense||_F / ||P_dense||_F after the same
 /// number of steps from P0 = I, computed in set-up) and symmetric (the library's flag).
-/// The structured (INS-like) block-sparse cases are in propagation_bench.cpp.
+/// The structured (INS-like) block-sparse cases are in propagation_bench.cpp; they run at 69 and
+/// 609 always and at 2409 from --max-n 1000 (no Van Loan step there).
 
 #include <exception>
 #include <string>
@@ -155,7 +156,15 @@ void RegisterDynamicsBenchmarks(int max_n) {
   Configure(benchmark::RegisterBenchmark("discretize/van-loan", RunDiscretize), sizes);
   Configure(benchmark::RegisterBenchmark("propagate/covprop", RunPropagateCovprop), sizes);
   Configure(benchmark::RegisterBenchmark("propagate/dense_eigen", RunPropagateDense), sizes);
-  RegisterPropagationBenchmarks(sizes);
+  // The block-sparse INS cases need no Van Loan step (their Phi and Qd are built directly), so
+  // they are cheaper than the cases above: 69 and 609 always, 2409 from --max-n 1000 (a dense
+  // baseline step at 2409 takes about a second; the Van Loan gate of 2000 would keep the
+  // 2409-state propagation goal out of `scripts/bench --full`).
+  std::vector<int> ins_sizes;
+  for (int n : kDynamicsSizes) {
+    if (n <= 1000 || max_n >= 1000) ins_sizes.push_back(n);
+  }
+  RegisterPropagationBenchmarks(ins_sizes);
 }
 
 }  // namespace covprop::bench

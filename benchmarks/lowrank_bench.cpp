@@ -4,8 +4,10 @@
 ///
 /// Read from ../shared/data/rail (next to the repository; or $COVPROP_RAIL_DIR); each size is
 /// skipped when its files are absent. Two cases per size:
-///   LowRankRail/n       covprop defaults (Penzl shifts, CHOLMOD, cached factorizations,
-///                       compression);
+///   LowRankRail/n       covprop defaults (10 Penzl shifts, simplicial CHOLMOD, cached
+///                       factorizations, compression once at the end), exact residual off;
+///   LowRankRailExact/n  the same plus the exact residual of the returned Z inside the timed
+///                       solve (what `covprop lyap --factor` does and reports);
 ///   LowRankRailPlain/n  the in-binary baseline: what a plain LR-ADI does (UMFPACK LU, 16
 ///                       log-spaced real shifts over the Ritz range, no factorization reuse
 ///                       beyond one per iteration, no compression) -- the shape of the SciPy
@@ -78,6 +80,7 @@ void Report(benchmark::State& state, const RailModel& m, const LowRankSummary& s
   state.counters["n"] = s.n;
   state.counters["rank"] = s.rank;
   state.counters["iterations"] = s.iterations;
+  state.counters["columns"] = s.columns_before_compression;
   state.counters["factorizations"] = s.factorizations;
   state.counters["residual"] = res;
   state.counters["peak_rss_MB"] = PeakRssMb();
@@ -96,6 +99,18 @@ void BM_LowRankRail(benchmark::State& state) {
   state.counters["shift_s"] = s.seconds_shifts;
   state.counters["factor_s"] = s.seconds_factorization;
   state.counters["compress_s"] = s.seconds_compression;
+  Report(state, m, s, Z);
+}
+
+void BM_LowRankRailExact(benchmark::State& state) {
+  const RailModel& m = Rail(static_cast<int>(state.range(0)));
+  if (!m.found) return state.SkipWithError("rail data not found (../shared/data/rail)");
+  Matrix Z;
+  LowRankSummary s;
+  for (auto _ : state) s = SolveLowRankLyapunov(EquationKind::kContinuous, m.A, m.B, &Z, {}, &m.E);
+  state.counters["residual_s"] = s.seconds_residual;
+  state.counters["reported_residual"] = s.relative_residual;
+  state.counters["reported_rhs_residual"] = s.rhs_relative_residual;
   Report(state, m, s, Z);
 }
 
@@ -127,6 +142,8 @@ void BM_LowRankRailPlain(benchmark::State& state) {
 }
 
 BENCHMARK(BM_LowRankRail)->Arg(1357)->Arg(5177)->Arg(20209)->Arg(79841)
+    ->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_LowRankRailExact)->Arg(1357)->Arg(5177)->Arg(20209)->Arg(79841)
     ->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK(BM_LowRankRailPlain)->Arg(1357)->Arg(5177)->Arg(20209)->Arg(79841)
     ->Unit(benchmark::kSecond)->Iterations(1);

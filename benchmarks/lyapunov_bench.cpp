@@ -9,6 +9,9 @@
 ///   covprop/<kind>/<method>/defaults/n:N  the library's default options (what `covprop lyap` does)
 ///   covprop_phase/<kind>/compute|solve    LyapunovSolver::compute (Schur, analysis) and solve
 ///                                         (given the factorization), bartels-stewart, equal work
+///   covprop_phase/<kind>/bartels-stewart/triangular
+///                                         the quasi-triangular kernel alone (no transformations)
+///   stream/triad                          memory bandwidth (reference_bench.cpp)
 ///   sb03md, sb03md_sep, sb03md_fact_f, sb03od, lapack_trsyl, dgees, dgemm
 ///                                         the reference cases (reference_bench.cpp)
 ///   discretize/..., propagate/...         Van Loan and dense propagation (dynamics_bench.cpp)
@@ -29,6 +32,8 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_support.hpp"
+#include "covprop/solvers/internal/schur.hpp"
+#include "covprop/solvers/internal/triangular.hpp"
 #include "covprop/solvers/lyapunov.hpp"
 
 namespace covprop::bench {
@@ -156,6 +161,45 @@ void RunPhase(benchmark::State& state, EquationKind kind, bool solve_phase) {
   }
 }
 
+/// The quasi-triangular phase alone: T X + X T^T = C (continuous) or T X T^T - X = C
+/// (discrete) with T the real Schur form of the problem's matrix and C = -U^T Q U, solved by
+/// the library's recursive kernel (internal::SolveLyapunovTriangular / SolveSteinTriangular,
+/// symmetric). This is the phase of the goal "quasi-triangular phase at most 3 dgemm at
+/// n = 1000"; the report divides its time by dgemm/n of the same run. The per-iteration copy of
+/// C is O(n^2).
+/// Counter relative_residual: the contract residual of P = U X U^T against the original problem
+/// (so a wrong kernel cannot report a time without a large residual beside it).
+void RunTriangularPhase(benchmark::State& state, EquationKind kind) {
+  const int n = static_cast<int>(state.range(0));
+  const Problem& problem = GetProblem(kind, n);
+  internal::RealSchurForm schur;
+  std::string error;
+  if (!internal::ComputeRealSchur(problem.A, &schur, &error)) {
+    state.SkipWithError(("Schur form: " + error).c_str());
+    return;
+  }
+  const Matrix UtQU = schur.U.transpose() * problem.Q * schur.U;
+  const Matrix C0 = -0.5 * (UtQU + UtQU.transpose());
+  Matrix X(n, n);
+  for (auto _ : state) {
+    X = C0;
+    if (kind == EquationKind::kContinuous) {
+      internal::SolveLyapunovTriangular(schur.T, X, true);
+    } else {
+      internal::SolveSteinTriangular(schur.T, X, true);
+    }
+    benchmark::DoNotOptimize(X.data());
+    benchmark::ClobberMemory();
+  }
+  // symmetric = true promises only the upper triangle; take the symmetric matrix it stands for.
+  const Matrix Xs = X.triangularView<Eigen::Upper>().toDenseMatrix() +
+                    X.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().transpose();
+  const Matrix P = schur.U * Xs * schur.U.transpose();
+  const double residual = ContractResidual(kind, problem.A, problem.Q, P);
+  state.counters["relative_residual"] = residual;
+  if (!(residual <= kResidualSanityLimit)) state.SetLabel("RESIDUAL-ABOVE-1e-10");
+}
+
 void RegisterCovpropBenchmarks(const std::vector<int>& sizes) {
   for (EquationKind kind : {EquationKind::kContinuous, EquationKind::kDiscrete}) {
     const std::string k = KindName(kind);
@@ -180,6 +224,10 @@ void RegisterCovpropBenchmarks(const std::vector<int>& sizes) {
                     [kind, solve_phase](benchmark::State& s) { RunPhase(s, kind, solve_phase); }),
                 sizes);
     }
+    Configure(benchmark::RegisterBenchmark(
+                  ("covprop_phase/" + k + "/bartels-stewart/triangular").c_str(),
+                  [kind](benchmark::State& s) { RunTriangularPhase(s, kind); }),
+              sizes);
   }
 }
 

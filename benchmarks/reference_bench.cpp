@@ -564,6 +564,56 @@ void RunDgemm(benchmark::State& state) {
                                                benchmark::Counter::kIsIterationInvariantRate);
 }
 
+/// Arrays of the STREAM-like triad, allocated and first touched once (so that page faults
+/// are not timed). Each holds max(2^24, LLC bytes) doubles, i.e. at least 128 MiB and at least
+/// 8x the largest cache Google Benchmark reports, so every iteration streams from main memory.
+struct StreamArrays {
+  std::vector<double> a, b, c;
+};
+
+StreamArrays& GetStreamArrays() {
+  static StreamArrays arrays = [] {
+    std::size_t llc_bytes = 0;
+    for (const auto& cache : benchmark::CPUInfo::Get().caches) {
+      llc_bytes = std::max(llc_bytes, static_cast<std::size_t>(std::max(cache.size, 0)));
+    }
+    const std::size_t count = std::max<std::size_t>(std::size_t{1} << 24, llc_bytes);
+    StreamArrays s;
+    s.a.assign(count, 0.0);
+    s.b.assign(count, 1.0);
+    s.c.assign(count, 2.0);
+    return s;
+  }();
+  return arrays;
+}
+
+/// stream/triad: a = b + s c over arrays far larger than the last-level cache, one thread.
+/// Counts 24 bytes per element (read b and c, write a), the STREAM convention, which ignores
+/// the write-allocate read of a; the measured rate is therefore a lower bound of what the memory
+/// system moves. Counters: bytes (rate, bytes/s), bytes_per_iteration, array_MiB.
+void RunStreamTriad(benchmark::State& state) {
+  StreamArrays& arrays = GetStreamArrays();
+  const std::size_t count = arrays.a.size();
+  double* __restrict a = arrays.a.data();
+  const double* __restrict b = arrays.b.data();
+  const double* __restrict c = arrays.c.data();
+  const double scalar = 3.0;
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < count; ++i) a[i] = b[i] + scalar * c[i];
+    benchmark::DoNotOptimize(a);
+    benchmark::ClobberMemory();
+  }
+  // Checked after the loop: every a[i] = 1 + 3 * 2 (a wrong kernel cannot report a rate).
+  for (std::size_t i = 0; i < count; i += 4099) {
+    if (a[i] != 7.0) Fail("stream/triad computed a wrong value");
+  }
+  const double bytes = 24.0 * static_cast<double>(count);
+  state.counters["bytes"] =
+      benchmark::Counter(bytes, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["bytes_per_iteration"] = bytes;
+  state.counters["array_MiB"] = 8.0 * static_cast<double>(count) / (1024.0 * 1024.0);
+}
+
 }  // namespace
 
 void Fail(const std::string& message) {
@@ -640,6 +690,11 @@ void RegisterReferenceBenchmarks(const std::vector<int>& sizes) {
               sizes);
   }
   Configure(RegisterBenchmark("dgemm", RunDgemm), sizes);
+  // The machine's memory bandwidth, for the "% of measured bandwidth" figures of the report.
+  RegisterBenchmark("stream/triad", RunStreamTriad)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->MeasureProcessCPUTime();
 }
 
 }  // namespace covprop::bench

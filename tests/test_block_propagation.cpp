@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -332,6 +334,142 @@ TEST(BlockPropagation, ErrorPaths) {
   const BlockPartition three({3});
   EXPECT_THROW(PropagateBlockSparse(Matrix::Identity(4, 4), Matrix::Identity(4, 4), &P, 1, &three),
                std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace covprop
+
+// ------------------------------------------------------------ head/diagonal-tail kernel
+
+namespace covprop {
+namespace {
+
+// Phi with head rows at arbitrary positions (any entries) and a diagonal tail (ones, zeros and
+// random d_i), Qd with a dense head part and a sparse symmetric tail part.
+Case HeadTailCase(unsigned seed, Eigen::Index n, Eigen::Index heads) {
+  std::mt19937 rng(seed);
+  Case c;
+  c.Phi = Matrix::Zero(n, n);
+  std::vector<Eigen::Index> head;
+  while (static_cast<Eigen::Index>(head.size()) < heads) {
+    const Eigen::Index r = static_cast<Eigen::Index>(rng() % static_cast<unsigned>(n));
+    if (std::find(head.begin(), head.end(), r) == head.end()) head.push_back(r);
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int kind = static_cast<int>(rng() % 4);
+    c.Phi(i, i) = kind == 0 ? 1.0 : kind == 1 ? 0.0 : 0.9 * std::tanh(RandomNormal(1, 1, rng())(0));
+  }
+  for (Eigen::Index r : head) c.Phi.row(r) = RandomNormal(1, n, rng()) / std::sqrt(double(n));
+  Matrix Q = Matrix::Zero(n, n);
+  const Matrix G = RandomNormal(n, 3, rng());
+  for (Eigen::Index r : head) Q.row(r) = G.row(r) * G.transpose();
+  Q = (Q + Q.transpose()).eval();
+  for (Eigen::Index r : head) Q(r, r) += 5.0;
+  for (Eigen::Index i = 0; i < n; ++i) Q(i, i) += 1.0 + static_cast<double>(rng() % 3);
+  for (int e = 0; e < 6; ++e) {  // a few symmetric tail couplings (ramp-like 2 x 2 blocks)
+    const Eigen::Index a = rng() % n, b = rng() % n;
+    if (a == b) continue;
+    Q(a, b) += 0.25;
+    Q(b, a) += 0.25;
+  }
+  c.Qd = Q;
+  c.P0 = test::RandomPsd(n, n, seed + 3);
+  c.part = DetectPartition(c.Phi);
+  return c;
+}
+
+TEST(DiagonalTailKernel, MatchesDenseAndBlockKernel) {
+  // Sizes around the vector lengths (8, 4, 2), head counts across the 8/12-row groups, 0 heads.
+  const std::vector<std::pair<Eigen::Index, Eigen::Index>> shapes = {
+      {5, 1}, {8, 2}, {13, 3}, {17, 0}, {31, 7}, {64, 9}, {69, 15}, {70, 13}, {101, 25}};
+  unsigned seed = 100;
+  for (const auto& [n, h] : shapes) {
+    const Case c = HeadTailCase(++seed, n, h);
+    BlockPropagatorOptions tail, block;
+    block.diagonal_tail = false;
+    BlockPropagator pt(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                       BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper), tail);
+    BlockPropagator pb(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                       BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper), block);
+    ASSERT_EQ(pt.kernel().rfind("diagonal-tail/", 0), 0u) << n << " " << h << " " << pt.kernel();
+    ASSERT_EQ(pt.head_rows(), h);
+    ASSERT_EQ(pb.kernel(), "block");
+    Matrix P1 = c.P0, P2 = c.P0;
+    ASSERT_EQ(pt.Propagate(&P1, 3).status, PropagationStatus::kSuccess);
+    ASSERT_EQ(pb.Propagate(&P2, 3).status, PropagationStatus::kSuccess);
+    const Matrix ref = DenseSteps(c.Phi, c.Qd, c.P0, 3);
+    EXPECT_LE(RelDiff(P1, ref), 1e-14) << "n=" << n << " h=" << h;
+    EXPECT_LE(RelDiff(P2, ref), 1e-14) << "n=" << n << " h=" << h;
+    EXPECT_EQ(test::RelativeAsymmetry(P1), 0.0) << "n=" << n << " h=" << h;
+  }
+}
+
+TEST(DiagonalTailKernel, UsedOnlyForFewHeadRows) {
+  const Case many = HeadTailCase(7, 40, 11);  // 11 > 40 / 4: the block kernel
+  BlockPropagator p(BlockSparseMatrix::FromDense(many.Phi, many.part),
+                    BlockSparseMatrix::FromDense(many.Qd, many.part, Storage::kSymmetricUpper));
+  EXPECT_EQ(p.kernel(), "block");
+  EXPECT_EQ(p.head_rows(), 0);
+  Matrix P = many.P0;
+  p.Propagate(&P, 2);
+  EXPECT_LE(RelDiff(P, DenseSteps(many.Phi, many.Qd, many.P0, 2)), 1e-14);
+}
+
+TEST(DiagonalTailKernel, ParallelBitwiseEqualAndReadsOnlyTheUpperTriangle) {
+  const Eigen::Index n = 333;  // >= parallel_min_dim, not a multiple of 64 or 8
+  const Case c = HeadTailCase(21, n, 9);
+  Matrix P0 = c.P0;
+  Matrix garbage = P0;  // only the upper triangle is the input: poison the strict lower one
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = j + 1; i < n; ++i) garbage(i, j) = std::nan("");
+  Matrix P1 = garbage, P2 = garbage;
+  BlockPropagatorOptions options;
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                         BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper),
+                         options);
+    ASSERT_EQ(prop.Propagate(&P1, 5).status, PropagationStatus::kSuccess);
+  }
+  {
+    tbb::global_control four(tbb::global_control::max_allowed_parallelism, 4);
+    BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                         BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper),
+                         options);
+    ASSERT_EQ(prop.Propagate(&P2, 5).status, PropagationStatus::kSuccess);
+  }
+  EXPECT_TRUE(P1 == P2);
+  EXPECT_EQ(test::RelativeAsymmetry(P1), 0.0);
+  EXPECT_LE(RelDiff(P1, DenseSteps(c.Phi, c.Qd, P0, 5)), 1e-14);
+}
+
+TEST(DiagonalTailKernel, OverflowInHeadOrTailKeepsLastFiniteIterate) {
+  for (int where = 0; where < 2; ++where) {
+    Case c = HeadTailCase(31 + where, 20, 2);
+    // where 0: a tail state explodes; where 1: the head rows do.
+    Eigen::Index victim = 0;
+    while (c.Phi.row(victim).cwiseAbs().sum() != std::abs(c.Phi(victim, victim)) == (where == 0))
+      ++victim;
+    if (where == 0) c.Phi(victim, victim) = 1e100;
+    else c.Phi.row(victim) *= 1e100;
+    BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                         BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper));
+    ASSERT_EQ(prop.kernel().rfind("diagonal-tail/", 0), 0u);
+    Matrix P = c.P0;
+    const PropagationSummary s = prop.Propagate(&P, 50);
+    EXPECT_EQ(s.status, PropagationStatus::kOverflow) << where;
+    EXPECT_GE(s.steps, 1) << where;
+    EXPECT_LT(s.steps, 50) << where;
+    EXPECT_TRUE(P.allFinite()) << where;
+    // The last finite iterate is the s.steps-th (the dense reference multiplies structural
+    // zeros by huge entries and can turn NaN earlier, so compare where it is finite).
+    const Matrix ref = DenseSteps(c.Phi, c.Qd, c.P0, static_cast<int>(s.steps));
+    if (ref.allFinite())  // max-norms: the entries are near overflow, squares would overflow
+      EXPECT_LE((P - ref).lpNorm<Eigen::Infinity>(), 1e-12 * ref.lpNorm<Eigen::Infinity>())
+          << where;
+    Matrix one_more = P;
+    EXPECT_FALSE(DenseSteps(c.Phi, c.Qd, one_more, 1).allFinite()) << where;
+  }
 }
 
 }  // namespace

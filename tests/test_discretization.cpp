@@ -496,6 +496,58 @@ TEST(Discretization, StructuredDecouplesBlockDiagonalAndAutoChooses) {
   EXPECT_EQ(Discretize(Scalar(-1), Scalar(1), 0.1, opt).method, "van-loan");
 }
 
+TEST(Discretization, StructuredUsesClosedFormsForShapingFilterBlocks) {
+  // Independent shaping-filter blocks: random constant, random walk, Gauss-Markov (slow, fast
+  // and nearly constant, where expm1 matters), a random ramp and a triple-integrator-like
+  // nilpotent 3 x 3 chain. The structured method takes their closed forms (Table 4.5); each
+  // block is compared with the table's formula written out here and the whole with Van Loan.
+  const double dt = 0.7, q = 2.5, beta1 = 0.3, beta2 = 40.0, beta3 = 1e-13;
+  const int n = 2 + 3 + 2 + 3;
+  Matrix F = Matrix::Zero(n, n), W = Matrix::Zero(n, n);
+  // 0: random constant (F = W = 0), 1: random walk (W = q)
+  W(1, 1) = q;
+  // 2..4: Gauss-Markov, W = 2 sigma^2 beta with sigma^2 = 1.7
+  const double s2 = 1.7;
+  const double betas[3] = {beta1, beta2, beta3};
+  for (int k = 0; k < 3; ++k) {
+    F(2 + k, 2 + k) = -betas[k];
+    W(2 + k, 2 + k) = 2.0 * s2 * betas[k];
+  }
+  // 5, 6: random ramp x' = y, y' = w
+  F(5, 6) = 1.0;
+  W(6, 6) = q;
+  // 7..9: triple integrator chain, noise on the last state
+  F(7, 8) = 1.0;
+  F(8, 9) = 1.0;
+  W(9, 9) = q;
+  DiscretizationOptions structured;
+  structured.method = Method::kStructured;
+  const auto r = Discretize(F, W, dt, structured);
+  ASSERT_EQ(r.status, DiscretizationStatus::kSuccess);
+  const auto vl = Discretize(F, W, dt);
+  EXPECT_LT(RelErr(r.Phi, vl.Phi), 1e-14);
+  EXPECT_LT(RelErr(r.Qd, vl.Qd), 1e-14);
+  // Table 4.5, written out.
+  EXPECT_EQ(r.Phi(0, 0), 1.0);
+  EXPECT_EQ(r.Qd(0, 0), 0.0);
+  EXPECT_EQ(r.Phi(1, 1), 1.0);
+  EXPECT_NEAR(r.Qd(1, 1), q * dt, 1e-15 * q * dt);
+  for (int k = 0; k < 3; ++k) {
+    const double e = std::exp(-betas[k] * dt);
+    EXPECT_NEAR(r.Phi(2 + k, 2 + k), e, 1e-16);
+    // s2 (1 - e^{-2 beta dt}); for beta3 the printed form loses digits, -expm1 does not.
+    const double qd = -s2 * std::expm1(-2.0 * betas[k] * dt);
+    EXPECT_NEAR(r.Qd(2 + k, 2 + k), qd, 4e-16 * qd) << k;
+  }
+  EXPECT_EQ(r.Phi(5, 6), dt);
+  EXPECT_NEAR(r.Qd(5, 5), q * dt * dt * dt / 3.0, 1e-15);
+  EXPECT_NEAR(r.Qd(5, 6), q * dt * dt / 2.0, 1e-15);
+  EXPECT_NEAR(r.Qd(6, 6), q * dt, 1e-15);
+  EXPECT_NEAR(r.Phi(7, 9), dt * dt / 2.0, 1e-16);  // F^2 != 0: this one is not closed-form
+  EXPECT_NEAR(r.Qd(7, 7), q * std::pow(dt, 5) / 20.0, 1e-14);
+  EXPECT_EQ(r.Qd(0, 5), 0.0);  // independent blocks stay uncoupled
+}
+
 TEST(Discretization, StructuredHandlesLongStepsAndOneFullComponent) {
   // A dense random component has no triangular split: dense Van Loan inside, same result.
   const Matrix F = test::RandomStableContinuous(12, 81);

@@ -294,6 +294,74 @@ TEST(LowRank, CompressionKeepsTheResidual) {
   EXPECT_LT(off.norm(), 1e-10 * G.norm());
 }
 
+// The residual-factor form: after every step R_k = W_k W_k^T exactly, so the ADI measure
+// ||W^T W||_F / ||B^T B||_F the loop stops on must be the true residual of the (uncompressed)
+// Z it returns. Checked against an independent dense residual of Z Z^T at a loose tolerance,
+// where the residual (~1e-4 ||B B^T||) is far above the dense rounding floor, on the CHOLMOD
+// path with real shifts (rail 371, E given) and on the UMFPACK path with complex pairs.
+TEST(LowRank, ResidualFactorNormIsTheExactResidual) {
+  struct Case {
+    const char* name;
+    SparseMatrix A, E;
+    bool has_e;
+    Matrix B;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"rail371", Rail371().A, Rail371().E, true, Rail371().B});
+  cases.push_back({"convection-diffusion", ConvectionDiffusion(10, 60.0, 35.0), SparseMatrix(),
+                   false, test::RandomNormal(100, 2, 31)});
+  for (const Case& c : cases) {
+    LowRankOptions o;
+    o.tolerance = 1e-3;  // the dense floor is ~4e-17 ||B B^T||: 1e-12 relative needs R >> 1e-5
+    o.compress = false;  // the ADI measure is the residual of the uncompressed factor
+    Matrix Z;
+    const LowRankSummary s = SolveLowRankLyapunov(EquationKind::kContinuous, c.A, c.B, &Z, o,
+                                                  c.has_e ? &c.E : nullptr);
+    ASSERT_EQ(s.status, LowRankStatus::kSuccess) << c.name << "\n" << s.FullReport();
+    EXPECT_EQ(s.rank, s.columns_before_compression);
+    const Matrix Ad(c.A);
+    const Matrix Ed = c.has_e ? Matrix(c.E) : Matrix(Matrix::Identity(c.A.rows(), c.A.rows()));
+    const Matrix Q = c.B * c.B.transpose();
+    const double dense =
+        DenseResidualNorm(EquationKind::kContinuous, Ad, Q, Z * Z.transpose(), Ed) / Q.norm();
+    const double adi = s.residual_history.back();
+    EXPECT_GT(dense, 1e-9) << c.name;  // far above the rounding floor
+    // The exact low-rank residual of the returned Z (QR of [A Z, E Z, B], what the report
+    // prints) equals the residual-factor norm the iteration used, to 1e-12.
+    EXPECT_TRUE(s.exact_residual);
+    EXPECT_NEAR(adi, s.rhs_relative_residual, 1e-12 * s.rhs_relative_residual) << c.name;
+    // And both agree with the dense n x n residual, whose own rounding (products of norms
+    // ||A|| ||X|| ||E|| about 1e5 ||B B^T|| on the rail) limits the comparison to ~1e-11.
+    EXPECT_NEAR(adi, dense, 1e-10 * dense) << c.name;
+  }
+}
+
+// Z is kept in column chunks (126 columns for m = 7); a run much wider than one chunk must give
+// the same X compressed and uncompressed, and the compressed rank must not exceed the
+// uncompressed one while the exact residual stays below the tolerance.
+TEST(LowRank, FactorSpanningSeveralChunksCompressesCorrectly) {
+  const Rail& r = Rail371();
+  LowRankOptions plain = Strict(), compressed = Strict();
+  plain.compress = false;
+  plain.exact_residual = compressed.exact_residual = true;
+  Matrix Zp, Zc;
+  const LowRankSummary sp =
+      SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zp, plain, &r.E);
+  const LowRankSummary sc =
+      SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zc, compressed, &r.E);
+  ASSERT_EQ(sp.status, LowRankStatus::kSuccess) << sp.FullReport();
+  ASSERT_EQ(sc.status, LowRankStatus::kSuccess) << sc.FullReport();
+  ASSERT_GT(sp.columns_before_compression, 2 * 126);
+  EXPECT_EQ(Zp.cols(), sp.columns_before_compression);
+  const Matrix Q = r.B * r.B.transpose();
+  const Matrix Ed(r.E);
+  const Matrix P = DenseSolve(EquationKind::kContinuous, Matrix(r.A), Q, &Ed);
+  EXPECT_LT(RelDiff(Zp * Zp.transpose(), P), 1e-8);
+  EXPECT_LT(RelDiff(Zc * Zc.transpose(), Zp * Zp.transpose()), 1e-10);
+  EXPECT_LE(sc.rank, sp.rank);
+  EXPECT_LE(sc.rhs_relative_residual, 1e-11);  // tolerance 1e-12 plus the rounding floor
+}
+
 TEST(LowRank, ResidualFormulaMatchesDense) {
   const int N = 6;
   const SparseMatrix A = ConvectionDiffusion(N, 10.0, 3.0), E = Mass(N);

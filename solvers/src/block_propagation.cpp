@@ -4,13 +4,16 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
 #include "covprop/core/cancel.hpp"
 #include "covprop/core/validation.hpp"
+#include "covprop/solvers/internal/diagonal_tail_kernel.hpp"
 
 namespace covprop {
 namespace {
@@ -216,7 +219,143 @@ void BlockPropagator::Prepare(const BlockSparseMatrix& Phi, const BlockSparseMat
     bytes += 8.0 * (b.kind == BlockKind::kDense ? sz(b.row) * sz(b.col) : sz(b.row));
   flops_per_step_ = flops;
   bytes_per_step_ = bytes;
+  PrepareDiagonalTail();
   n_ = n;
+}
+
+void BlockPropagator::PrepareDiagonalTail() {
+  tail_kernel_ = false;
+  head_.clear();
+  head_of_.clear();
+  qs_start_.clear();
+  qs_row_.clear();
+  qs_val_.clear();
+  panel_ok_.clear();
+  if (!options_.diagonal_tail) return;
+  const Eigen::Index n = phi_dense_.rows();
+  std::vector<unsigned char> off(static_cast<size_t>(n), 0);
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (i != j && phi_dense_(i, j) != 0.0) off[static_cast<size_t>(i)] = 1;
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (off[static_cast<size_t>(i)]) head_.push_back(i);
+  const auto h = static_cast<Eigen::Index>(head_.size());
+  if (4 * h > n) {  // mostly dense rows: the general block kernel is the better fit
+    head_.clear();
+    return;
+  }
+  head_of_.assign(static_cast<size_t>(n), -1);
+  for (Eigen::Index k = 0; k < h; ++k) head_of_[static_cast<size_t>(head_[static_cast<size_t>(k)])] = k;
+  tail_d_.setZero(n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (head_of_[static_cast<size_t>(i)] < 0) tail_d_(i) = phi_dense_(i, i);
+  phi_head_.resize(h, n);
+  qd_head_.resize(h, n);
+  for (Eigen::Index k = 0; k < h; ++k) {
+    phi_head_.row(k) = phi_dense_.row(head_[static_cast<size_t>(k)]);
+    qd_head_.row(k) = qd_dense_.row(head_[static_cast<size_t>(k)]);
+  }
+  // Qd on tail x tail, both triangles (qd_dense_ is exactly symmetric), compressed by columns.
+  qs_start_.assign(static_cast<size_t>(n) + 1, 0);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    if (head_of_[static_cast<size_t>(j)] < 0)
+      for (Eigen::Index i = 0; i < n; ++i)
+        if (head_of_[static_cast<size_t>(i)] < 0 && qd_dense_(i, j) != 0.0) {
+          qs_row_.push_back(i);
+          qs_val_.push_back(qd_dense_(i, j));
+        }
+    qs_start_[static_cast<size_t>(j) + 1] = static_cast<Eigen::Index>(qs_row_.size());
+  }
+  t_.setZero(n, h);
+  phh_.setZero(h, h);
+  tail_rows_ = internal::SelectTailRowsKernel();
+  panel_width_ = 64;  // rows per task, a multiple of every kernel's vector length
+  panel_ok_.assign(static_cast<size_t>((n + panel_width_ - 1) / panel_width_), 1);
+  tail_kernel_ = true;
+  const double dn = static_cast<double>(n), dh = static_cast<double>(h), ds = dn - dh;
+  flops_per_step_ = 2.0 * dh * dn * dn + 2.0 * dn * dn + 2.0 * dh * ds + 2.0 * dh * dh * dn;
+  bytes_per_step_ = 8.0 * (2.0 * dn * dn + 2.0 * dh * dn) + 16.0 * static_cast<double>(qs_val_.size());
+}
+
+std::string BlockPropagator::kernel() const {
+  return tail_kernel_ ? std::string("diagonal-tail/") + internal::TailRowsKernelName()
+                      : std::string("block");
+}
+
+bool BlockPropagator::TailRows(Eigen::Index task, const Matrix& P, Matrix* next) {
+  const Eigen::Index n = n_;
+  const auto h = static_cast<Eigen::Index>(head_.size());
+  const Eigen::Index i0 = task * panel_width_, i1 = std::min(n, i0 + panel_width_);
+  internal::TailKernelArgs args;
+  args.n = n;
+  args.h = h;
+  args.P = P.data();
+  args.next = next->data();
+  args.phi_h = phi_head_.data();
+  args.d = tail_d_.data();
+  args.tt = t_.data();
+  // Column blocks of 256: the task's rows of a block (<= 128 KiB) stay in cache and its pages
+  // in the TLB while every vector of rows sweeps it.
+  bool ok = true;
+  constexpr Eigen::Index kColumnBlock = 256;
+  for (Eigen::Index r0 = 0; r0 < n; r0 += kColumnBlock)
+    ok = tail_rows_(args, i0, i1, r0, std::min(n, r0 + kColumnBlock)) && ok;
+  double* out = next->data();
+  for (Eigen::Index i = i0; i < i1; ++i) {
+    if (head_of_[static_cast<size_t>(i)] >= 0) continue;  // head rows: after all tasks
+    // Qd_SS row i (= column i of the symmetric CSC).
+    for (Eigen::Index q = qs_start_[static_cast<size_t>(i)];
+         q < qs_start_[static_cast<size_t>(i) + 1]; ++q) {
+      double& v = out[qs_row_[static_cast<size_t>(q)] * n + i];
+      v += qs_val_[static_cast<size_t>(q)];
+      ok = ok && std::isfinite(v);
+    }
+    // P+_{i,H_k} = P+_{H_k,i} = T_{k i} d_i + Qd_{H_k i} (its mirror is written after all tasks).
+    const double di = tail_d_(i);
+    for (Eigen::Index k = 0; k < h; ++k) {
+      const double v = t_(i, k) * di + qd_head_(k, i);
+      out[head_[static_cast<size_t>(k)] * n + i] = v;
+      ok = ok && std::isfinite(v);
+    }
+  }
+  return ok;
+}
+
+bool BlockPropagator::TailStep(const Matrix& P, Matrix* next) {
+  const auto tasks = static_cast<Eigen::Index>(panel_ok_.size());
+  if (options_.parallel && n_ >= options_.parallel_min_dim) {
+    // Each task is a fixed set of rows: the result does not depend on the thread count.
+    tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, tasks, 1),
+                      [&](const tbb::blocked_range<Eigen::Index>& r) {
+                        for (Eigen::Index t = r.begin(); t != r.end(); ++t)
+                          panel_ok_[static_cast<size_t>(t)] = TailRows(t, P, next) ? 1 : 0;
+                      },
+                      tbb::simple_partitioner());
+  } else {
+    for (Eigen::Index t = 0; t < tasks; ++t)
+      panel_ok_[static_cast<size_t>(t)] = TailRows(t, P, next) ? 1 : 0;
+  }
+  bool ok = true;
+  for (unsigned char f : panel_ok_) ok = ok && f;
+  const auto h = static_cast<Eigen::Index>(head_.size());
+  if (h == 0) return ok;
+  const Eigen::Index n = n_;
+  double* out = next->data();
+  // Head rows: the mirror of the head columns, then P+_HH = T Phi_H.^T + Qd_HH, averaged with
+  // its transpose so that it is exactly symmetric.
+  for (Eigen::Index k = 0; k < h; ++k) {
+    const Eigen::Index r = head_[static_cast<size_t>(k)];
+    for (Eigen::Index i = 0; i < n; ++i) out[i * n + r] = out[r * n + i];
+  }
+  phh_.noalias() = t_.transpose() * phi_head_.transpose();
+  for (Eigen::Index b = 0; b < h; ++b)
+    for (Eigen::Index a = 0; a < h; ++a) {
+      const Eigen::Index ra = head_[static_cast<size_t>(a)], rb = head_[static_cast<size_t>(b)];
+      const double v = 0.5 * (phh_(a, b) + phh_(b, a)) + qd_head_(a, rb);
+      out[rb * n + ra] = v;
+      ok = ok && std::isfinite(v);
+    }
+  return ok;
 }
 
 void BlockPropagator::WTask(size_t task, const Matrix& P) {
@@ -360,6 +499,7 @@ void BlockPropagator::OTask(size_t task, Matrix* next) {
 }
 
 bool BlockPropagator::Step(const Matrix& P, Matrix* next) {
+  if (tail_kernel_ && !use_mask_) return TailStep(P, next);
   current_ = &P;
   const bool parallel = options_.parallel && n_ >= options_.parallel_min_dim;
   if (parallel) {
@@ -398,7 +538,9 @@ PropagationSummary BlockPropagator::Run(Matrix* P, long long steps) {
   summary.method = "block-sparse";
   summary.block_sizes = user_part_.sizes();
   const auto start = std::chrono::steady_clock::now();
-  // The kernel reads upper blocks, and the full square of diagonal blocks: mirror those.
+  // The block kernel reads upper blocks, and the full square of diagonal blocks: mirror those.
+  // The head/diagonal-tail kernel reads whole columns: mirror everything.
+  if (tail_kernel_ && !use_mask_) MirrorUpper(P);
   for (Eigen::Index b = 0; b < part_.num_blocks(); ++b) {
     const Eigen::Index o = part_.offset(b), s = part_.size(b);
     for (Eigen::Index c = 0; c < s; ++c)

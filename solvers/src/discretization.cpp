@@ -128,12 +128,39 @@ int SeriesVanLoan(const Matrix& F, const Matrix& W, double dt, Matrix* phi_out, 
   return s;
 }
 
+// Closed forms of the shaping filters' discrete models (seed Table 4.5), used by the structured
+// method for blocks that have one:
+//  * a scalar block dx = f x dt + dw (random constant f = w = 0, random walk f = 0, first-order
+//    Gauss-Markov f = -beta): Phi = e^{f dt}, Qd = w dt expm1(2 f dt) / (2 f dt), with the
+//    ratio 1 at f dt = 0 (expm1 keeps it exact to rounding as f dt -> 0);
+//  * a nilpotent block, F^2 = 0 (random ramp, integrated random walk, F = 0): Phi = I + F dt and
+//    Qd = W dt + (F W + W F^T) dt^2 / 2 + F W F^T dt^3 / 3 (the series of eq. 4.132 ends there).
+// Returns false when neither applies.
+bool ClosedForm(const Matrix& F, const Matrix& W, double dt, Matrix* phi, Matrix* qd) {
+  const Index n = F.rows();
+  if (n == 1) {
+    const double x = 2.0 * F(0, 0) * dt;
+    const double ratio = x == 0.0 ? 1.0 : std::expm1(x) / x;
+    *phi = Matrix::Constant(1, 1, std::exp(F(0, 0) * dt));
+    *qd = Matrix::Constant(1, 1, W(0, 0) * dt * ratio);
+    return true;
+  }
+  if (n > 64) return false;  // the F^2 = 0 test costs n^3: only for small blocks
+  const Matrix F2 = F * F;
+  if (!(F2.array() == 0.0).all()) return false;
+  const Matrix X = F * W;
+  *phi = Matrix::Identity(n, n) + dt * F;
+  *qd = dt * W + (0.5 * dt * dt) * (X + X.transpose()) + (dt * dt * dt / 3.0) * (X * F.transpose());
+  return true;
+}
+
 // The structured method's kernel for one block: the series for a sparse F (at most 30 % of
 // the entries non-zero, or n <= 2) and a symmetric W (always the case for a symmetric Qc),
 // else dense Van Loan (Pade), which is the more accurate one for a dense F over a long step.
 int BlockVanLoan(const Matrix& F, const Matrix& W, double dt, double max_scaled_norm,
                  bool symmetric, Matrix* phi, Matrix* qd) {
   const Index n = F.rows();
+  if (symmetric && ClosedForm(F, W, dt, phi, qd)) return 0;
   const Index nnz = (F.array() != 0.0).count();
   const bool sparse = n <= 2 || static_cast<double>(nnz) <= 0.3 * static_cast<double>(n * n);
   return symmetric && sparse ? SeriesVanLoan(F, W, dt, phi, qd)

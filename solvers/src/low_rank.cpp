@@ -6,11 +6,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <new>
 #include <sstream>
 #include <stdexcept>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
@@ -115,86 +120,127 @@ bool IsSymmetric(const SparseMatrix& M, double tol) {
   return MaxAbs(D) <= tol * MaxAbs(M);
 }
 
-/// Z stored as column blocks (one per ADI step) to avoid re-allocating a growing n x k array.
-struct BlockFactor {
-  std::vector<Matrix> blocks;
-  Eigen::Index cols = 0;
-  void Append(Matrix block) {
-    cols += block.cols();
-    blocks.push_back(std::move(block));
+/// Asks for transparent huge pages on a large, not yet touched buffer (Linux, THP in `madvise`
+/// mode). Why: first-touch page faults on the n x r dense blocks cost up to a fifth of the run
+/// time on a virtualized 4 KiB-page machine (perf, rail 79841); a hint, so failure is ignored.
+void AdviseHugePages(double* data, Eigen::Index count) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
+  const std::uintptr_t begin = reinterpret_cast<std::uintptr_t>(data);
+  const std::uintptr_t end = begin + static_cast<std::uintptr_t>(count) * sizeof(double);
+  const std::uintptr_t a = (begin + kHuge - 1) & ~(kHuge - 1), e = end & ~(kHuge - 1);
+  if (e >= a + 4 * kHuge) (void)madvise(reinterpret_cast<void*>(a), e - a, MADV_HUGEPAGE);
+#else
+  (void)data;
+  (void)count;
+#endif
+}
+
+/// The ADI factor Z stored in chunks of `chunk` columns (a multiple of 2m, about 128): an ADI
+/// block is copied once into its chunk, nothing is ever re-allocated or moved (a geometrically
+/// grown single buffer spent a tenth of the run in realloc copies and first-touch faults), and
+/// the Gram matrix Z^T Z and the product Z V are BLAS-3 calls on chunk-sized panels.
+struct ChunkedFactor {
+  Eigen::Index n = 0, chunk = 1, cols = 0;
+  std::vector<Matrix> chunks;
+  ChunkedFactor(Eigen::Index rows, Eigen::Index m)
+      : n(rows), chunk(std::max<Eigen::Index>(1, 128 / (2 * m)) * 2 * m) {}
+  /// Columns [chunk * i, chunk * i + Width(i)) live in chunks[i].
+  Eigen::Index Width(size_t i) const {
+    return std::min<Eigen::Index>(chunk, cols - static_cast<Eigen::Index>(i) * chunk);
   }
-  /// Z^T Y for a dense Y (n x q).
+  auto Panel(size_t i) const { return chunks[i].leftCols(Width(i)); }
+  /// Z <- [Z, scale * block].
+  void Append(const Matrix& block, double scale) {
+    Eigen::Index done = 0;
+    while (done < block.cols()) {
+      const Eigen::Index at = cols % chunk;
+      if (at == 0 && static_cast<size_t>(cols / chunk) == chunks.size()) {
+        chunks.emplace_back(n, chunk);
+        AdviseHugePages(chunks.back().data(), chunks.back().size());
+      }
+      const Eigen::Index take = std::min(chunk - at, block.cols() - done);
+      chunks[cols / chunk].middleCols(at, take) = scale * block.middleCols(done, take);
+      done += take;
+      cols += take;
+    }
+  }
+  /// Columns [from, from + q), assembled.
+  Matrix Columns(Eigen::Index from, Eigen::Index q) const {
+    Matrix out(n, q);
+    for (Eigen::Index j = 0; j < q; ++j)
+      out.col(j) = chunks[(from + j) / chunk].col((from + j) % chunk);
+    return out;
+  }
+  /// Trailing `q` columns (at most).
+  Matrix Trailing(Eigen::Index q) const {
+    q = std::min(q, cols);
+    return Columns(cols - q, q);
+  }
+  /// Z^T Y for Y with n rows.
   Matrix TransposeTimes(const Matrix& Y) const {
     Matrix out(cols, Y.cols());
-    Eigen::Index at = 0;
-    for (const Matrix& b : blocks) {
-      out.middleRows(at, b.cols()).noalias() = b.transpose() * Y;
-      at += b.cols();
-    }
+    for (size_t i = 0; i < chunks.size(); ++i)
+      out.middleRows(static_cast<Eigen::Index>(i) * chunk, Width(i)).noalias() =
+          Panel(i).transpose() * Y;
     return out;
   }
-  /// Z C for a dense C (cols x q).
-  Matrix Times(const Matrix& C) const {
-    Matrix out = Matrix::Zero(blocks.empty() ? 0 : blocks[0].rows(), C.cols());
-    Eigen::Index at = 0;
-    for (const Matrix& b : blocks) {
-      out.noalias() += b * C.middleRows(at, b.cols());
-      at += b.cols();
-    }
-    return out;
+  /// *out = Z C for C with `cols` rows.
+  void Times(const Matrix& C, Matrix* out) const {
+    out->resize(n, C.cols());
+    AdviseHugePages(out->data(), out->size());
+    out->setZero();
+    for (size_t i = 0; i < chunks.size(); ++i)
+      out->noalias() += Panel(i) * C.middleRows(static_cast<Eigen::Index>(i) * chunk, Width(i));
   }
-  Matrix Assemble(Eigen::Index n) const {
-    Matrix out(n, cols);
-    Eigen::Index at = 0;
-    for (const Matrix& b : blocks) {
-      out.middleCols(at, b.cols()) = b;
-      at += b.cols();
-    }
-    return out;
-  }
-  /// Trailing `q` columns (at most), assembled.
-  Matrix Trailing(Eigen::Index n, Eigen::Index q) const {
-    q = std::min(q, cols);
-    Matrix out(n, q);
-    Eigen::Index filled = 0;
-    for (auto it = blocks.rbegin(); it != blocks.rend() && filled < q; ++it) {
-      const Eigen::Index take = std::min<Eigen::Index>(it->cols(), q - filled);
-      out.middleCols(q - filled - take, take) = it->rightCols(take);
-      filled += take;
-    }
-    return out;
+  Matrix Assemble() const { return Columns(0, cols); }
+  void Release() {
+    chunks.clear();
+    cols = 0;
   }
 };
 
 /// Incrementally maintained Gram matrix Z^T Z (for ||X||_F = ||Z^T Z||_F and compression).
 struct Gram {
   Matrix G;
-  Eigen::Index done = 0;   // columns of Z included
-  size_t blocks_done = 0;
-  void Update(const BlockFactor& Z) {
+  Eigen::Index done = 0;  // columns of Z included
+  void Update(const ChunkedFactor& Z) {
     if (Z.cols == done) return;
-    Matrix grown = Matrix::Zero(Z.cols, Z.cols);
+    const Eigen::Index k = Z.cols - done;
+    Matrix grown(Z.cols, Z.cols);
     grown.topLeftCorner(done, done) = G;
-    G.swap(grown);
-    Eigen::Index at = done;
-    for (size_t b = blocks_done; b < Z.blocks.size(); ++b) {
-      const Matrix& blk = Z.blocks[b];
-      // Column block against all earlier blocks and itself.
-      Eigen::Index row = 0;
-      for (size_t c = 0; c <= b; ++c) {
-        const Matrix& other = Z.blocks[c];
-        Matrix cross = other.transpose() * blk;
-        G.block(row, at, other.cols(), blk.cols()) = cross;
-        G.block(at, row, blk.cols(), other.cols()) = cross.transpose();
-        row += other.cols();
+    if (done == 0) {
+      // All at once, panel pairs i >= j only: half the flops of a full Z^T Z.
+      for (size_t i = 0; i < Z.chunks.size(); ++i) {
+        const Eigen::Index ri = static_cast<Eigen::Index>(i) * Z.chunk, wi = Z.Width(i);
+        for (size_t j = 0; j <= i; ++j) {
+          const Eigen::Index rj = static_cast<Eigen::Index>(j) * Z.chunk, wj = Z.Width(j);
+          grown.block(ri, rj, wi, wj).noalias() = Z.Panel(i).transpose() * Z.Panel(j);
+          if (j < i) grown.block(rj, ri, wj, wi) = grown.block(ri, rj, wi, wj).transpose();
+        }
       }
-      at += blk.cols();
+    } else {
+      const Matrix cross = Z.TransposeTimes(Z.Columns(done, k));  // cols x k
+      grown.rightCols(k) = cross;
+      grown.bottomLeftCorner(k, done) = cross.topRows(done).transpose();
     }
+    G.swap(grown);
     done = Z.cols;
-    blocks_done = Z.blocks.size();
   }
   double FrobeniusNorm() const { return G.norm(); }
 };
+
+/// Upper bound on ||M||_2 without an eigenvalue computation: min(||M||_F, sqrt(||M||_1 ||M||_inf)).
+double TwoNormBound(const SparseMatrix& M) {
+  Vector col = Vector::Zero(M.cols()), row = Vector::Zero(M.rows());
+  for (Eigen::Index j = 0; j < M.outerSize(); ++j)
+    for (SparseMatrix::InnerIterator it(M, j); it; ++it) {
+      col(it.col()) += std::abs(it.value());
+      row(it.row()) += std::abs(it.value());
+    }
+  const double n1 = col.size() ? col.maxCoeff() : 0.0, ninf = row.size() ? row.maxCoeff() : 0.0;
+  return std::min(M.norm(), std::sqrt(n1 * ninf));
+}
 
 /// Arnoldi with full re-orthogonalization; returns the Ritz values (eigenvalues of H_k).
 template <typename Op>
@@ -320,6 +366,7 @@ double LowRankResidualNorm(EquationKind kind, const SparseMatrix& A, const Matri
     throw std::invalid_argument("LowRankResidualNorm: dimension mismatch");
   const Eigen::Index c = 2 * r + m;
   Matrix U(n, c);
+  AdviseHugePages(U.data(), U.size());
   U.leftCols(r).noalias() = A * Z;
   if (E) {
     U.middleCols(r, r).noalias() = *E * Z;
@@ -616,9 +663,10 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
 
   // ADI loop.
   t0 = Clock::now();
-  BlockFactor Z;
+  ChunkedFactor Z(n, m);
   Gram gram;
   Matrix W = B_;
+  Matrix V(n, m), EV(n, m);  // per-step buffers, allocated once
   std::vector<std::unique_ptr<LrFactor>> cache(shifts.size());
   std::vector<Complex> cache_used(shifts.size());
   size_t next = 0;
@@ -638,7 +686,7 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
         // The latest ADI columns and the residual factor W: the directions ADI has not yet
         // damped, whose Ritz values are the shifts wanted next.
         Matrix Y(n, std::min(q, Z.cols) + m);
-        Y.leftCols(Y.cols() - m) = Z.Trailing(n, q);
+        Y.leftCols(Y.cols() - m) = Z.Trailing(q);
         Y.rightCols(m) = W;
         if (ProjectionShifts(Y, false, &fresh) != LowRankStatus::kSuccess)
           return s_.status;
@@ -669,14 +717,14 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
     s_.shifts.push_back(q);
     if (q.imag() == 0.0) {
       const double pr = q.real();
-      Matrix V;
       f->Solve(W, &V);
       if (has_e_) {
-        W.noalias() -= (2.0 * pr) * (E_ * V);
+        EV.noalias() = E_ * V;
+        W.noalias() -= (2.0 * pr) * EV;
       } else {
         W.noalias() -= (2.0 * pr) * V;
       }
-      Z.Append(std::sqrt(-2.0 * pr) * V);
+      Z.Append(V, std::sqrt(-2.0 * pr));
       s_.iterations += 1;
     } else {
       // Complex pair (q, conj q) in real arithmetic (Benner, Kürschner & Saak 2013).
@@ -688,18 +736,18 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
       Matrix Vi = std::sqrt(delta * delta + 1.0) * V.imag();
       // W <- W - 2 Re(p) E (V + V2) with V2 = conj(V) + 2 delta Im(V) = W + gamma^2 E Vr.
       if (has_e_) {
-        W.noalias() += (gamma * gamma) * (E_ * Vr);
+        EV.noalias() = E_ * Vr;
+        W.noalias() += (gamma * gamma) * EV;
       } else {
         W.noalias() += (gamma * gamma) * Vr;
       }
-      Matrix blk(n, 2 * m);
-      blk.leftCols(m) = gamma * Vr;
-      blk.rightCols(m) = gamma * Vi;
-      Z.Append(std::move(blk));
+      Z.Append(Vr, gamma);
+      Z.Append(Vi, gamma);
       s_.iterations += 2;
     }
     ++next;
-    if (!W.allFinite() || !Z.blocks.back().allFinite())
+    // W and the appended columns (scaled V, or Vr and Vi) are finite together with V.
+    if (!W.allFinite() || !(q.imag() == 0.0 ? V.allFinite() : Z.Trailing(2 * m).allFinite()))
       return Fail(LowRankStatus::kNumericalFailure, "non-finite values in the ADI iteration");
     const double wnorm = (W.transpose() * W).norm();
     double measure = ResidualMeasure(wnorm, pnorm);
@@ -736,6 +784,7 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
   t0 = Clock::now();
   gram.Update(Z);
   pnorm = gram.FrobeniusNorm();
+  double pnorm_out = pnorm;  // ||Z^T Z||_F of what is returned
   if (opt_.compress && Z.cols > 0) {
     Eigen::SelfAdjointEigenSolver<Matrix> es(gram.G);
     if (es.info() == Eigen::Success) {
@@ -744,11 +793,18 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
       const double lmax = std::max(l(k - 1), 0.0);
       // Allowed ||Delta X||_F so that the residual measure moves by at most fraction * tol:
       // ||Delta R||_F <= 2 ||A||_2 ||E||_2 ||Delta X||_F (continuous) and
-      // (||A||_2^2 + ||E||_2^2) ||Delta X||_F (discrete), with Frobenius norms as bounds.
-      const double op = kind_ == EquationKind::kContinuous ? 2.0 * na_ * ne_
-                                                           : na_ * na_ + ne_ * ne_;
+      // (||A||_2^2 + ||E||_2^2) ||Delta X||_F (discrete), with the rigorous bound
+      // ||M||_2 <= min(||M||_F, sqrt(||M||_1 ||M||_inf)) (the second is far tighter than the
+      // Frobenius norm for FEM matrices: rail 20209 keeps fewer columns for the same guarantee).
+      const double a2 = TwoNormBound(A0_), e2 = E0_ ? TwoNormBound(*E0_) : 1.0;
+      const double op = kind_ == EquationKind::kContinuous ? 2.0 * a2 * e2 : a2 * a2 + e2 * e2;
       const double den = opt_.contract_residual ? Denominator(kind_, na_, ne_, pnorm, nq_) : nq_;
-      const double allowed = op > 0 ? opt_.compression_fraction * opt_.tolerance * den / op : 0.0;
+      // Budget in the stopping measure: compression_fraction * tol, or half of the room the
+      // ADI residual left below tol if that is more (the uncompressed residual is `est`, so
+      // the compressed one stays <= est + budget < tol; the exact check below confirms it).
+      const double budget =
+          std::max(opt_.compression_fraction * opt_.tolerance, 0.5 * (opt_.tolerance - est));
+      const double allowed = op > 0 ? budget * den / op : 0.0;
       // Smallest first, while the dropped part stays within the allowance. Directions at the
       // rounding level of Z^T Z are dropped by the same rule (kept when the allowance is
       // tighter than that level: keeping all of V reproduces Z Z^T exactly).
@@ -763,21 +819,23 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
       (void)lmax;
       const Eigen::Index keep = k - drop;
       Matrix Vr = es.eigenvectors().rightCols(keep).rowwise().reverse();
-      *Zout = Z.Times(Vr);
+      Z.Times(Vr, Zout);
+      // ||X||_F of the result without another n r^2 product: Zout^T Zout = diag(kept l).
+      pnorm_out = l.tail(keep).cwiseMax(0.0).norm();
     } else {
       s_.warnings.push_back("compression skipped: eigen-decomposition of Z^T Z failed");
-      *Zout = Z.Assemble(n);
+      *Zout = Z.Assemble();
     }
   } else {
-    *Zout = Z.Assemble(n);
+    *Zout = Z.Assemble();
   }
-  Z.blocks.clear();
+  Z.Release();
+  gram.G.resize(0, 0);
   s_.seconds_compression = Since(t0);
   s_.rank = static_cast<int>(Zout->cols());
 
   // Residual of what is returned.
   t0 = Clock::now();
-  const double pnorm_out = (Zout->transpose() * *Zout).norm();
   const double den_out = Denominator(kind_, na_, ne_, pnorm_out, nq_);
   if (opt_.exact_residual) {
     const double r = LowRankResidualNorm(kind_, A0_, B0_, *Zout, E0_);

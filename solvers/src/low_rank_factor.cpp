@@ -56,7 +56,12 @@ class CholmodFactor final : public LrFactor {
  public:
   CholmodFactor(LrShiftedSystem::Impl* sys, cholmod_factor* f, double sign)
       : sys_(sys), f_(f), sign_(sign) {}
-  ~CholmodFactor() override { cholmod_free_factor(&f_, &sys_->common); }
+  ~CholmodFactor() override {
+    if (x_) cholmod_free_dense(&x_, &sys_->common);
+    if (y_) cholmod_free_dense(&y_, &sys_->common);
+    if (e_) cholmod_free_dense(&e_, &sys_->common);
+    cholmod_free_factor(&f_, &sys_->common);
+  }
   void Solve(const Matrix& R, Matrix* X) const override {
     cholmod_dense b;
     std::memset(&b, 0, sizeof(b));
@@ -67,14 +72,16 @@ class CholmodFactor final : public LrFactor {
     b.x = const_cast<double*>(R.data());
     b.xtype = CHOLMOD_REAL;
     b.dtype = CHOLMOD_DOUBLE;
-    cholmod_dense* x = cholmod_solve(CHOLMOD_A, f_, &b, &sys_->common);
-    if (!x) throw std::bad_alloc();
+    // cholmod_solve2 reuses the solution and workspace arrays from call to call (cycled
+    // shifts solve hundreds of times): no allocation, no fresh pages per solve.
+    if (!cholmod_solve2(CHOLMOD_A, f_, &b, nullptr, &x_, nullptr, &y_, &e_, &sys_->common) ||
+        !x_)
+      throw std::bad_alloc();
     X->resize(R.rows(), R.cols());
-    const double* px = static_cast<const double*>(x->x);
-    for (Eigen::Index j = 0; j < R.cols(); ++j)
-      for (Eigen::Index i = 0; i < R.rows(); ++i)
-        (*X)(i, j) = sign_ * px[i + j * static_cast<Eigen::Index>(x->d)];
-    cholmod_free_dense(&x, &sys_->common);
+    const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> px(
+        static_cast<const double*>(x_->x), R.rows(), R.cols(),
+        Eigen::OuterStride<>(static_cast<Eigen::Index>(x_->d)));
+    X->noalias() = sign_ * px;
   }
   void Solve(const Matrix&, Eigen::MatrixXcd*) const override {
     throw std::logic_error("complex solve with a real CHOLMOD factor");
@@ -86,6 +93,7 @@ class CholmodFactor final : public LrFactor {
   LrShiftedSystem::Impl* sys_;
   cholmod_factor* f_;
   double sign_;  // the factor is of sign * (alpha A + beta E)
+  mutable cholmod_dense *x_ = nullptr, *y_ = nullptr, *e_ = nullptr;  // solve2 workspace
 };
 
 class UmfpackRealFactor final : public LrFactor {
@@ -206,6 +214,13 @@ LrFactorStatus LrShiftedSystem::Factor(double alpha, double beta,
       s.common_started = true;
       s.common.print = 0;
       s.common.error_handler = nullptr;
+      // Simplicial unless the factorization is flop-heavy. CHOLMOD's default switch (flops per
+      // nonzero of L >= 40) picks supernodal for the 2-D rail models (ratio 40-90), where the
+      // supernodes are small and the BLAS calls cost more than they save: measured
+      // single-threaded at n = 79841, supernodal factorization 0.27 s and a 7-column solve
+      // 47 ms, simplicial 0.07 s and 13 ms. Dense-ish (3-D) problems reach ratios in the
+      // thousands and still go supernodal.
+      s.common.supernodal_switch = 400.0;
       // Lower triangle of the union pattern.
       std::vector<int> lp(s.n + 1, 0), li;
       for (int j = 0; j < s.n; ++j) {

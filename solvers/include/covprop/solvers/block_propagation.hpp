@@ -17,11 +17,16 @@
 /// depend on the number of threads. Prepare() allocates every buffer; the step loop allocates
 /// nothing.
 
+#include <string>
 #include <vector>
 
 #include "covprop/core/block_sparse.hpp"
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/propagation.hpp"
+
+namespace covprop::internal {
+struct TailKernelArgs;
+}
 
 namespace covprop {
 
@@ -32,10 +37,26 @@ struct BlockPropagatorOptions {
   /// Use TBB over block rows when n >= parallel_min_dim (results are identical either way).
   bool parallel = true;
   Eigen::Index parallel_min_dim = 300;
+  /// Use the head/diagonal-tail kernel on dense P when every row of Phi outside a set H of
+  /// "head" rows is diagonal (sensor states with scalar dynamics) and |H| <= n / 4; see the class
+  /// comment. Off: the general block kernel always runs (same result to rounding).
+  bool diagonal_tail = true;
 };
 
 /// A prepared propagator for one constant (Phi, Qd): workspace allocated once, then any number
 /// of allocation-free steps on dense or block-sparse P.
+///
+/// Head/diagonal-tail kernel (dense P, Options::diagonal_tail): when the rows of Phi outside a
+/// small set H are diagonal, \f$\Phi_{ij} = d_i \delta_{ij}\f$ for i in the tail S, one step is
+/// \f[ T = \Phi_{H\cdot} P, \quad P^+_{ij} = (d_i d_j) P_{ij} + Q_{d,ij} \;(i, j \in S), \quad
+///     P^+_{Hj} = T_{\cdot j} d_j + Q_{d,Hj} \;(j \in S), \quad
+///     P^+_{HH} = T \Phi_{H\cdot}^T + Q_{d,HH}, \f]
+/// i.e. one |H| x n x n product fused with one elementwise pass over P (a vector kernel for
+/// AVX-512, AVX2 or baseline x86-64, chosen from the CPU; TBB over fixed row ranges): each entry
+/// of P is read once and written once.
+/// The tail part of Qd is kept sparse. Exactly symmetric: \f$d_i d_j\f$ is computed as one
+/// product for both triangles, the H x S part is written once to both places and the H x H
+/// block is averaged with its transpose.
 class BlockPropagator {
  public:
   BlockPropagator() = default;
@@ -71,6 +92,12 @@ class BlockPropagator {
   /// Extends a symmetric P's pattern to the closure described above (allocates).
   void ExtendPattern(BlockSparseMatrix* P);
 
+  /// The kernel a dense-P step runs: "block", or "diagonal-tail/<isa>" (isa: avx512, avx2 or
+  /// baseline) for the head/diagonal-tail kernel.
+  std::string kernel() const;
+  /// Number of head rows |H| of the head/diagonal-tail kernel (0 when it is not used).
+  Eigen::Index head_rows() const { return tail_kernel_ ? static_cast<Eigen::Index>(head_.size()) : 0; }
+
   /// Flops of one step as the kernel does them (multiply-adds count 2; scalings 1).
   double FlopsPerStep() const { return flops_per_step_; }
   /// Bytes of matrix data read and written by one step (each block once; a lower bound on
@@ -91,6 +118,9 @@ class BlockPropagator {
   void OTask(size_t task, Matrix* next);     // P+_ij, j >= i
   bool Step(const Matrix& P, Matrix* next);  // false: non-finite result
   PropagationSummary Run(Matrix* P, long long steps);
+  void PrepareDiagonalTail();
+  bool TailRows(Eigen::Index task, const Matrix& P, Matrix* next);  // false: non-finite
+  bool TailStep(const Matrix& P, Matrix* next);
 
   Eigen::Index n_ = 0;
   BlockPartition part_;       // refined
@@ -117,6 +147,22 @@ class BlockPropagator {
   Matrix dense_p_;                             // gather buffer for block-sparse P
   std::vector<unsigned char> p_mask_;  // block (k, l) of P possibly non-zero (block-sparse P)
   bool use_mask_ = false;
+  // Head/diagonal-tail kernel (empty head_of_ when not used).
+  bool tail_kernel_ = false;
+  std::vector<Eigen::Index> head_;          // H: rows of Phi with an off-diagonal entry
+  std::vector<Eigen::Index> head_of_;       // state -> position in H, or -1 (tail)
+  Vector tail_d_;                           // d_i = Phi_ii for tail states, 0 for head states
+  Matrix phi_head_;                         // Phi_H. (|H| x n)
+  Matrix qd_head_;                          // Qd_H. (|H| x n)
+  std::vector<Eigen::Index> qs_start_;      // CSC of Qd_SS (both triangles), n + 1
+  std::vector<Eigen::Index> qs_row_;
+  std::vector<double> qs_val_;
+  Matrix t_;                                // T^T = P Phi_H.^T (n x |H|)
+  Matrix phh_;                              // T Phi_H.^T (|H| x |H|)
+  Eigen::Index panel_width_ = 0;             // rows per task
+  bool (*tail_rows_)(const internal::TailKernelArgs&, Eigen::Index, Eigen::Index, Eigen::Index,
+                     Eigen::Index) = nullptr;
+  std::vector<unsigned char> panel_ok_;
   double flops_per_step_ = 0.0;
   double bytes_per_step_ = 0.0;
 };

@@ -73,8 +73,10 @@ struct LowRankOptions {
   /// Shifts given by the caller (Re < 0), cycled instead of computed ones; a complex shift
   /// stands for the pair (p, conj p). Empty (default): shift_strategy decides.
   std::vector<std::complex<double>> shifts;
-  /// Penzl: number of shifts chosen (a complex pair counts as two).
-  int num_shifts = 16;
+  /// Penzl: number of shifts chosen (a complex pair counts as two). 10: on the rail models
+  /// (n = 1357 ... 79841) 10 shifts need about as many ADI steps as 16 (49/51/59/79 against
+  /// 49/57/58/73) with 6 fewer factorizations and cached factors.
+  int num_shifts = 10;
   /// Penzl: Arnoldi steps with E^-1 A (largest Ritz values) and with A^-1 E (smallest).
   int arnoldi_steps_plus = 40;
   int arnoldi_steps_minus = 25;
@@ -83,9 +85,12 @@ struct LowRankOptions {
   /// Keep the factorization of each distinct shift while it is cycled (Penzl); memory
   /// O(num_shifts nnz(L)). Off: refactor every time.
   bool cache_factorizations = true;
-  /// Compress Z at the end: eigen-decomposition of Z^T Z, drop directions whose removal
-  /// changes ||X||_F by at most compression_fraction * tolerance * (the residual denominator)
-  /// and those below the rounding level; Z <- Z V_r (orthogonal columns).
+  /// Compress Z once at the end: eigen-decomposition of Z^T Z = V diag(l) V^T, drop the
+  /// smallest directions while the bound ||Delta R||_F <= 2 ||A||_2 ||E||_2 ||Delta X||_F
+  /// (discrete (||A||_2^2 + ||E||_2^2) ||Delta X||_F; ||.||_2 bounded by
+  /// min(||.||_F, sqrt(||.||_1 ||.||_inf))) keeps the stopping measure within
+  /// max(compression_fraction * tolerance, (tolerance - ADI residual) / 2) of the ADI residual,
+  /// so it stays below tolerance; Z <- Z V_r (orthogonal columns).
   bool compress = true;
   double compression_fraction = 0.1;
   /// Compute the exact residual ||A Z Z^T E^T + E Z Z^T A^T + B B^T||_F at the end (QR of
