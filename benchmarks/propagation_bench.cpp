@@ -11,6 +11,9 @@
 ///   propagate_ins/dense_eigen/n:N   P = Phi P Phi^T + Qd in plain dense Eigen (the baseline)
 ///   propagate_ins/block/n:N         covprop::BlockPropagator, one step per iteration, TBB
 ///   propagate_ins/block_serial/n:N  the same without TBB
+///   propagate_ins/block_general/n:N the general block kernel (diagonal_tail off), TBB
+/// (the model has 9 head rows and a diagonal tail, so block and block_serial run the
+/// head/diagonal-tail kernel)
 /// Counters: flops (the kernel's own count per step, as a rate), bytes (matrix data read and
 /// written per step, as a rate: compare with the memory bandwidth), dense_flops (4 n^3 per
 /// step as a rate, only for the baseline), relative_diff (block vs dense after 3 steps).
@@ -78,11 +81,12 @@ void RunDense(benchmark::State& state) {
                                                      benchmark::Counter::kIsIterationInvariantRate);
 }
 
-void RunBlock(benchmark::State& state, bool parallel) {
+void RunBlock(benchmark::State& state, bool parallel, bool diagonal_tail = true) {
   const int n = static_cast<int>(state.range(0));
   const InsModel& m = GetInsModel(n);
   BlockPropagatorOptions options;
   options.parallel = parallel;
+  options.diagonal_tail = diagonal_tail;
   BlockPropagator prop(
       BlockSparseMatrix::FromDense(m.Phi, m.part),
       BlockSparseMatrix::FromDense(m.Qd, m.part, BlockSparseMatrix::Storage::kSymmetricUpper),
@@ -121,6 +125,9 @@ void RegisterPropagationBenchmarks(const std::vector<int>& sizes) {
             sizes);
   Configure(benchmark::RegisterBenchmark("propagate_ins/block_serial",
                                          [](benchmark::State& s) { RunBlock(s, false); }),
+            sizes);
+  Configure(benchmark::RegisterBenchmark("propagate_ins/block_general",
+                                         [](benchmark::State& s) { RunBlock(s, true, false); }),
             sizes);
 }
 

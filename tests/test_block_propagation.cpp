@@ -1,6 +1,6 @@
 // Block-sparse propagation P <- Phi P Phi^T + Qd against the dense reference on random block
 // structures, multi-step, block-sparse P, thread-count independence, allocation-free steps
-// (global operator new hook), long-run symmetry/PSD, overflow and error paths.
+// (tests/allocation_counter.hpp), long-run symmetry/PSD, overflow and error paths.
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -20,22 +20,10 @@
 #include "covprop/solvers/propagation.hpp"
 #include "test_support.hpp"
 
-// Counts every operator new of this test executable while g_counting is set.
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
+#include "allocation_counter.hpp"
 
-void* operator new(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+using covprop::test::g_allocations;
+using covprop::test::g_counting;
 
 namespace covprop {
 namespace {

@@ -3,11 +3,21 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 #include <stdexcept>
 
 #include "covprop/solvers/square_root.hpp"
 #include "test_support.hpp"
+
+#include "allocation_counter.hpp"
+
+extern "C" void openblas_set_num_threads(int);  // the project links OpenBLAS (BLA_VENDOR)
+
+using covprop::test::g_allocations;
+using covprop::test::g_counting;
 
 namespace covprop {
 namespace {
@@ -68,6 +78,35 @@ TEST(SquareRoot, BlockSparsePhiAndZeroQd) {
   ASSERT_EQ(prop.Propagate(&S, 12).status, PropagationStatus::kSuccess);
   const Matrix ref = Standard(Phi, Qd, Matrix::Identity(7, 7), 12);
   EXPECT_LE((S * S.transpose() - ref).norm() / ref.norm(), 1e-13);
+}
+
+TEST(SquareRoot, StepsAllocateNothingOnceTheFactorIsSquare) {
+  // OpenBLAS's multi-threaded dgemm allocates its own job queue per call (inside OpenBLAS, not
+  // this library): count with one BLAS thread.
+  openblas_set_num_threads(1);
+  for (const Eigen::Index n : {6, 70}) {  // 70: Eigen's blocked Householder QR
+    const Matrix Phi = test::RandomStableDiscrete(n, 3, 0.9);
+    const Matrix Qd = RandomPsd(n, 2, 4);
+    SquareRootPropagator prop;
+    prop.Prepare(Phi, Qd);
+    Matrix S = RandomNormal(n, 3, 5);  // n x 3 on entry: the first steps may allocate
+    prop.Propagate(&S, 2);
+    ASSERT_EQ(S.cols(), n);
+    const Matrix S0 = S;
+    g_allocations = 0;
+    g_counting = true;
+    const PropagationSummary s = prop.Propagate(&S, 20);
+    g_counting = false;
+    const long with_loop = g_allocations.load();
+    g_allocations = 0;
+    g_counting = true;
+    prop.Propagate(&S, 0);  // everything but the loop (summary strings, checks)
+    g_counting = false;
+    EXPECT_EQ(with_loop, g_allocations.load()) << n;
+    ASSERT_EQ(s.status, PropagationStatus::kSuccess);
+    const Matrix ref = Standard(Phi, Qd, S0 * S0.transpose(), 20);
+    EXPECT_LE((S * S.transpose() - ref).norm() / ref.norm(), 1e-13) << n;
+  }
 }
 
 TEST(SquareRoot, ErrorPaths) {

@@ -577,7 +577,7 @@ PropagationSummary BlockPropagator::Propagate(Matrix* P, long long steps) {
   if (steps < 0) throw std::invalid_argument("steps must be >= 0, got " + std::to_string(steps));
   use_mask_ = false;
   PropagationSummary summary = Run(P, steps);
-  MirrorUpper(P);
+  if (!tail_kernel_) MirrorUpper(P);  // the head/diagonal-tail kernel writes both triangles
   return summary;
 }
 

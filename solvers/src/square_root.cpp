@@ -11,6 +11,12 @@
 
 #include "covprop/core/validation.hpp"
 
+extern "C" {
+// LAPACK: QR factorization (Householder, blocked).
+void dgeqrf_(const int* m, const int* n, double* a, const int* lda, double* tau, double* work,
+             const int* lwork, int* info);
+}
+
 namespace covprop {
 
 SquareRootFactor CovarianceSquareRoot(const Matrix& P) {
@@ -72,6 +78,18 @@ void SquareRootPropagator::Prepare(const BlockSparseMatrix& Phi, const Matrix& Q
   n_ = Phi.rows();
 }
 
+void SquareRootPropagator::ResizeQr(Eigen::Index rows) {
+  M_.resize(rows, n_);
+  tau_.resize(std::max<Eigen::Index>(1, std::min(rows, n_)));
+  const int m = static_cast<int>(rows), nn = static_cast<int>(n_), lda = std::max(1, m);
+  int lwork = -1, info = 0;
+  double query = 0.0;
+  dgeqrf_(&m, &nn, M_.data(), &lda, tau_.data(), &query, &lwork, &info);
+  if (info != 0) throw std::runtime_error("SquareRootPropagator: dgeqrf workspace query failed");
+  lwork_ = std::max(1, static_cast<int>(query));
+  work_.resize(lwork_);
+}
+
 PropagationSummary SquareRootPropagator::Propagate(Matrix* S, long long steps) {
   if (n_ == 0) throw std::invalid_argument("SquareRootPropagator: Prepare() was not called");
   if (!S) throw std::invalid_argument("SquareRootPropagator: S must not be null");
@@ -91,23 +109,32 @@ PropagationSummary SquareRootPropagator::Propagate(Matrix* S, long long steps) {
     } else {
       PhiS_.noalias() = phi_ * (*S);
     }
-    // M = [ (Phi S)^T ; L^T ], (r + q) x n; M^T M = Phi S S^T Phi^T + Qd.
+    // M = [ (Phi S)^T ; L^T ], (r + q) x n; M^T M = Phi S S^T Phi^T + Qd. After the first step
+    // r = n, so M, the QR's storage and the output keep their sizes: no allocation.
     const Eigen::Index r = PhiS_.cols();
-    M_.resize(r + q, n_);
+    if (M_.rows() != r + q || M_.cols() != n_) ResizeQr(r + q);
     M_.topRows(r) = PhiS_.transpose();
     M_.bottomRows(q) = Lt_;
-    Eigen::HouseholderQR<Eigen::Ref<Matrix>> qr(M_);  // in place: R in the upper triangle
-    Matrix next = Matrix::Zero(n_, n_);
+    // LAPACK's blocked Householder QR with the workspace sized once (Eigen's blocked QR would
+    // allocate its block reflectors on every call).
+    {
+      const int m = static_cast<int>(M_.rows()), nn = static_cast<int>(n_), lda = m;
+      int info = 0;
+      dgeqrf_(&m, &nn, M_.data(), &lda, tau_.data(), work_.data(), &lwork_, &info);
+      if (info != 0) throw std::runtime_error("SquareRootPropagator: dgeqrf failed");
+    }
+    if (next_.rows() != n_ || next_.cols() != n_) next_.resize(n_, n_);
+    next_.setZero();
     const Eigen::Index k = std::min(r + q, n_);
     // S+ = R^T (n x n lower triangular; rows of R beyond r + q are zero).
-    next.leftCols(k) = M_.topRows(k).triangularView<Eigen::Upper>().transpose();
-    if (!next.allFinite()) {
+    next_.leftCols(k) = M_.topRows(k).triangularView<Eigen::Upper>().transpose();
+    if (!next_.allFinite()) {
       summary.status = PropagationStatus::kOverflow;
       summary.message = "S became non-finite at step " + std::to_string(done + 1) + " of " +
                         std::to_string(steps) + " (Phi is unstable or S0/Qd too large)";
       break;
     }
-    S->swap(next);
+    S->swap(next_);
   }
   summary.steps = done;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -41,6 +41,7 @@ class SquareRootPropagator {
 
   /// `steps` steps on S (n x r, any r >= 0 on entry; n x n lower triangular after a step).
   /// Stops with kOverflow when S becomes non-finite (S keeps the last finite factor).
+  /// Once S is n x n (after the first step), steps allocate nothing.
   PropagationSummary Propagate(Matrix* S, long long steps = 1);
 
   Eigen::Index dim() const { return n_; }
@@ -51,7 +52,10 @@ class SquareRootPropagator {
   BlockSparseMatrix phi_block_;
   bool use_block_ = false;
   Matrix Lt_;  // L^T (q x n)
-  Matrix M_, PhiS_;
+  void ResizeQr(Eigen::Index rows);
+  Matrix M_, PhiS_, next_;
+  Vector tau_, work_;  // dgeqrf's scalar factors and workspace (sized with M_)
+  int lwork_ = 0;
 };
 
 /// One-call square-root propagation: S <- factor of Phi S S^T Phi^T + Qd, `steps` times.
