@@ -12,11 +12,14 @@
 ///            blocks of size 1-4 (2x2 complex pairs included), 10 % block coupling,
 ///            Q with noise on half of the blocks.
 /// Cases (milliseconds): structured/<problem>/<kind>/{block, block_serial, block_residual,
-/// lyapunov_auto, dense_bs, sb03md}. Counters: relative_residual (CONTRACTS.md, computed
-/// here outside the timed loop with bench_support's BLAS residual), diff_vs_sb03md.
-/// block: SolveLyapunovBlockTriangular without its own residual (SB03MD computes none);
-/// block_residual: with it; lyapunov_auto: LyapunovSolver with method auto (what `covprop lyap`
-/// runs, analysis and residual included).
+/// lyapunov_auto, dense_bs, sb03md, memory_floor}. Counters: relative_residual (CONTRACTS.md,
+/// computed here outside the timed loop with bench_support's BLAS residual), diff_vs_sb03md.
+/// block: SolveLyapunovBlockTriangular (dense Eigen inputs) without its own residual (SB03MD
+/// computes none); block_serial: num_threads = 1 (the full solve is serial, so this equals
+/// block up to noise); block_residual: with the residual; lyapunov_auto: LyapunovSolver with
+/// method auto (what `covprop lyap` runs, analysis and residual included); memory_floor: the
+/// O(n^2) passes no solver given dense A, Q and returning a dense P can avoid (one read of A,
+/// one of Q, P set to zero), as a floor for `block`.
 
 #include <cmath>
 #include <cstddef>
@@ -171,13 +174,28 @@ void Record(benchmark::State& state, const StructuredProblem& p, const Matrix& P
   state.counters["n"] = static_cast<double>(p.A.rows());
 }
 
-enum class Case { kBlock, kBlockSerial, kBlockResidual, kAuto, kDense, kSb03md };
+enum class Case { kBlock, kBlockSerial, kBlockResidual, kAuto, kDense, kSb03md, kFloor };
+
+// One read of each input and a zeroed output: the dense-I/O floor of any solver.
+void MemoryFloor(const Matrix& A, const Matrix& Q, Matrix* P) {
+  double m = A.cwiseAbs().maxCoeff() + Q.cwiseAbs().maxCoeff();  // vectorized reads
+  benchmark::DoNotOptimize(m);
+  P->setZero(A.rows(), A.cols());
+}
 
 void RunStructured(benchmark::State& state, const std::string& name, EquationKind kind,
                    Case which) {
   const StructuredProblem& p = GetStructured(name, kind);
   const int n = static_cast<int>(p.A.rows());
   Matrix P;
+  if (which == Case::kFloor) {
+    for (auto _ : state) {
+      MemoryFloor(p.A, p.Q, &P);
+      benchmark::DoNotOptimize(P.data());
+    }
+    state.counters["n"] = static_cast<double>(n);
+    return;
+  }
   if (which == Case::kSb03md) {
     std::vector<double> dwork(2 * n * n + 3 * n + 64 * n);
     std::vector<int> iwork(n * n);
@@ -217,7 +235,8 @@ int RegisterAll() {
     const char* name;
   } cases[] = {{Case::kBlock, "block"},          {Case::kBlockSerial, "block_serial"},
                {Case::kBlockResidual, "block_residual"}, {Case::kAuto, "lyapunov_auto"},
-               {Case::kDense, "dense_bs"},       {Case::kSb03md, "sb03md"}};
+               {Case::kDense, "dense_bs"},       {Case::kSb03md, "sb03md"},
+               {Case::kFloor, "memory_floor"}};
   for (const char* problem : {"ins", "random"})
     for (EquationKind kind : {EquationKind::kContinuous, EquationKind::kDiscrete})
       for (const auto& c : cases) {

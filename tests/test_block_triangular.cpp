@@ -305,6 +305,208 @@ TEST(BlockTriangularSolve, NoUniqueSolutionAndBadInput) {
             SolveStatus::kNotApplicable);
 }
 
+// ---- sparse full-solve paths -------------------------------------------------------------------
+
+// Block upper triangular A with the given diagonal block sizes (complex pairs where a block
+// has them), coupling with probability `coupling`, Q on the blocks listed in `noisy` (and,
+// with cross_noise, a nonzero Q block between the first and last noisy blocks), then a random
+// symmetric permutation.
+void Structured(EquationKind kind, const std::vector<int>& sizes, double coupling,
+                const std::vector<int>& noisy, bool cross_noise, unsigned seed, Matrix* A,
+                Matrix* Q) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<int> start{0};
+  for (int m : sizes) start.push_back(start.back() + m);
+  const int n = start.back(), K = static_cast<int>(sizes.size());
+  *A = Matrix::Zero(n, n);
+  Matrix G = Matrix::Zero(n, n);
+  for (int b = 0; b < K; ++b) {
+    const int m = sizes[b];
+    Matrix D = kind == kC ? test::RandomStableContinuous(m, seed * 17 + b)
+                          : test::RandomStableDiscrete(m, seed * 17 + b, 0.4 + 0.4 * u(rng));
+    D += 1e-3 * Matrix::Ones(m, m);  // irreducible
+    if (kind == kD) D *= 0.85 / std::max(0.85, D.eigenvalues().cwiseAbs().maxCoeff());
+    A->block(start[b], start[b], m, m) = D;
+    for (int c = b + 1; c < K; ++c)
+      if (u(rng) < coupling)
+        A->block(start[b], start[c], m, sizes[c]) =
+            (kind == kC ? 0.5 : 0.2) * test::RandomNormal(m, sizes[c], seed * 1000 + 31 * b + c);
+  }
+  for (int b : noisy)
+    G.block(start[b], start[b], sizes[b], sizes[b]) = test::RandomNormal(sizes[b], sizes[b], b);
+  Matrix QQ = G * G.transpose();
+  if (cross_noise && noisy.size() >= 2) {
+    const int a = noisy.front(), b = noisy.back();
+    // Correlated noise of two blocks: [[G G^T, C], [C^T, G G^T]] stays PSD for a small C.
+    const Matrix C = 0.1 * test::RandomNormal(sizes[a], sizes[b], seed + 5);
+    QQ.block(start[a], start[b], sizes[a], sizes[b]) = C;
+    QQ.block(start[b], start[a], sizes[b], sizes[a]) = C.transpose();
+    QQ.block(start[a], start[a], sizes[a], sizes[a]) += Matrix::Identity(sizes[a], sizes[a]);
+    QQ.block(start[b], start[b], sizes[b], sizes[b]) += Matrix::Identity(sizes[b], sizes[b]);
+  }
+  *Q = 0.5 * (QQ + QQ.transpose());
+  Permute(seed + 3, A, Q);
+}
+
+void ExpectMatchesDense(EquationKind kind, const Matrix& A, const Matrix& Q, double tol) {
+  Matrix P;
+  const LyapunovSummary s = SolveLyapunovBlockTriangular(kind, A, Q, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+  EXPECT_EQ(P, P.transpose());
+  EXPECT_LT(s.relative_residual, 1e-14);
+  EXPECT_NEAR(s.relative_residual, RelativeResidual(kind, A, Q, P), 1e-15);
+  EXPECT_LT(RelDiff(P, Dense(kind, A, Q)), tol);
+}
+
+TEST(BlockTriangularSparse, LargeBlocksAndScalarsAgainstDense) {
+  // Blocks from 1 to 24 states: scalar pairs in closed form, column/row solves (one side
+  // scalar), small and large (BLAS) products, the recursive kernels for big pairs.
+  const std::vector<int> sizes{24, 1, 5, 1, 2, 17, 1, 1, 9, 3, 1, 20, 2, 1};
+  for (EquationKind kind : {kC, kD})
+    for (unsigned seed : {1u, 2u, 3u}) {
+      SCOPED_TRACE(std::string(ToString(kind)) + " seed " + std::to_string(seed));
+      Matrix A, Q;
+      Structured(kind, sizes, 0.4, {1, 3, 5, 8, 11, 13}, true, seed, &A, &Q);
+      ExpectMatchesDense(kind, A, Q, 1e-10);
+    }
+}
+
+TEST(BlockTriangularSparse, ComplexPairBlocksAgainstDense) {
+  // 2 x 2 blocks with complex eigenvalues (standardized Schur blocks) next to scalars.
+  for (EquationKind kind : {kC, kD}) {
+    const int K = 12;
+    Matrix A = Matrix::Zero(2 * K, 2 * K), Q = Matrix::Zero(2 * K, 2 * K);
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int b = 0; b < K; ++b) {
+      const double a = kind == kC ? -0.2 - u(rng) : 0.2 + 0.3 * u(rng), w = 0.3 + u(rng);
+      Matrix D(2, 2);
+      D << a, w, -w * (0.5 + u(rng)), a;
+      if (kind == kD) D *= 0.9 / D.eigenvalues().cwiseAbs().maxCoeff();
+      A.block(2 * b, 2 * b, 2, 2) = D;
+      if (b + 1 < K) A.block(2 * b, 2 * b + 2, 2, 2) = test::RandomNormal(2, 2, b);
+    }
+    Q.bottomRightCorner(2, 2) = Matrix::Identity(2, 2);  // only the last block is driven
+    Permute(11, &A, &Q);
+    SCOPED_TRACE(ToString(kind));
+    ExpectMatchesDense(kind, A, Q, 1e-11);
+  }
+}
+
+TEST(BlockTriangularSparse, StructurallyZeroPairsAreExactlyZero) {
+  // Two decoupled chains: blocks 0 <- 1 <- 2 (noise on 2) and 3 <- 4 (noise on 4). Pairs
+  // across the chains have no forcing and must be exactly zero; so are the rows of block 5,
+  // which is driven by nothing and has no noise. With cross noise between 2 and 4 the cross
+  // pairs are forced and must match the dense solution instead.
+  for (EquationKind kind : {kC, kD})
+    for (bool cross : {false, true}) {
+      SCOPED_TRACE(std::string(ToString(kind)) + (cross ? " cross noise" : ""));
+      const std::vector<int> sizes{3, 1, 2, 4, 1, 2};
+      std::vector<int> start{0};
+      for (int m : sizes) start.push_back(start.back() + m);
+      const int n = start.back();
+      Matrix A = Matrix::Zero(n, n);
+      for (int b = 0; b < 6; ++b)
+        A.block(start[b], start[b], sizes[b], sizes[b]) =
+            kind == kC ? test::RandomStableContinuous(sizes[b], 40 + b)
+                       : test::RandomStableDiscrete(sizes[b], 40 + b, 0.7);
+      A.block(start[0], start[1], 3, 1) = test::RandomNormal(3, 1, 1);
+      A.block(start[1], start[2], 1, 2) = test::RandomNormal(1, 2, 2);
+      A.block(start[3], start[4], 4, 1) = test::RandomNormal(4, 1, 3);
+      Matrix Q = Matrix::Zero(n, n);
+      Q.block(start[2], start[2], 2, 2) = Matrix::Identity(2, 2);
+      Q(start[4], start[4]) = 2.0;
+      if (cross) {
+        Q.block(start[2], start[4], 2, 1) << 0.3, -0.2;
+        Q.block(start[4], start[2], 1, 2) << 0.3, -0.2;
+      }
+      Matrix P;
+      const LyapunovSummary s = SolveLyapunovBlockTriangular(kind, A, Q, &P);
+      ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+      EXPECT_NEAR(s.relative_residual, RelativeResidual(kind, A, Q, P), 1e-15);
+      const Matrix Pd = Dense(kind, A, Q);
+      EXPECT_LT(RelDiff(P, Pd), 1e-12);
+      auto chain = [&](int r) { return r < start[3] ? 0 : r < start[5] ? 1 : 2; };
+      for (int c = 0; c < n; ++c)
+        for (int r = 0; r < n; ++r) {
+          const bool zero = chain(r) == 2 || chain(c) == 2 || (!cross && chain(r) != chain(c));
+          if (zero) EXPECT_EQ(P(r, c), 0.0) << r << ", " << c;
+          else EXPECT_NE(P(r, c), 0.0) << r << ", " << c;
+        }
+    }
+}
+
+TEST(BlockTriangularSparse, InputChecksOnTheNonzeros) {
+  const Matrix F = -Matrix::Identity(3, 3);
+  Matrix P;
+  // Symmetry: a nonzero whose mirror is an exact zero, and -0.0 mirrored by +0.0 (equal).
+  Matrix Q = Matrix::Identity(3, 3);
+  Q(0, 2) = 1e-3;
+  EXPECT_EQ(SolveLyapunovBlockTriangular(kC, F, Q, &P).status, SolveStatus::kNotApplicable);
+  Q(0, 2) = -0.0;
+  LyapunovSummary s = SolveLyapunovBlockTriangular(kC, F, Q, &P);
+  EXPECT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_TRUE(s.symmetric_q);
+  EXPECT_EQ(P, 0.5 * Matrix::Identity(3, 3));
+  // Non-finite entries are named (1-based), first in column order, as RequireFinite does.
+  Q = Matrix::Identity(3, 3);
+  Q(2, 1) = Q(1, 2) = std::numeric_limits<double>::infinity();
+  try {
+    SolveLyapunovBlockTriangular(kC, F, Q, &P);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("Q has a non-finite entry at (3, 2)"),
+              std::string::npos)
+        << e.what();
+  }
+  Matrix Fn = F;
+  Fn(1, 0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, Fn, Matrix::Identity(3, 3), &P),
+               std::invalid_argument);
+  // A structure that does not belong to A (A is lower triangular in it): an error, no crash.
+  Matrix L = -Matrix::Identity(3, 3);
+  L(0, 1) = 0.5;  // 0 <- 1
+  BlockStructure wrong = AnalyzeBlockStructure(L.transpose());
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, L, Matrix::Identity(3, 3), &P, {}, &wrong),
+               std::invalid_argument);
+  BlockStructure small = AnalyzeBlockStructure(-Matrix::Identity(2, 2));
+  EXPECT_THROW(SolveLyapunovBlockTriangular(kC, L, Matrix::Identity(3, 3), &P, {}, &small),
+               std::invalid_argument);
+  // An indefinite Q: solved, but not a covariance (PSD test by components of Q's graph).
+  Matrix Qi = Matrix::Identity(3, 3);
+  Qi(0, 1) = Qi(1, 0) = 2.0;  // the {0, 1} component is indefinite
+  s = SolveLyapunovBlockTriangular(kC, F, Qi, &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_FALSE(s.is_covariance);
+  EXPECT_FALSE(s.warnings.empty());
+  EXPECT_FALSE(IsPositiveSemidefiniteByComponents(Qi));
+  Qi(0, 1) = Qi(1, 0) = 0.5;
+  EXPECT_TRUE(IsPositiveSemidefiniteByComponents(Qi));
+  EXPECT_FALSE(IsPositiveSemidefiniteByComponents(-Matrix::Identity(2, 2)));
+}
+
+TEST(BlockTriangularSparse, EmptyAndScalarProblems) {
+  Matrix P;
+  LyapunovSummary s = SolveLyapunovBlockTriangular(kC, Matrix(0, 0), Matrix(0, 0), &P);
+  EXPECT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_EQ(P.size(), 0);
+  // Scalars in closed form: p = q / (-2a) and p = q / (1 - a^2).
+  s = SolveLyapunovBlockTriangular(kC, Matrix::Constant(1, 1, -0.5), Matrix::Constant(1, 1, 3),
+                                   &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_DOUBLE_EQ(P(0, 0), 3.0);
+  s = SolveLyapunovBlockTriangular(kD, Matrix::Constant(1, 1, 0.5), Matrix::Constant(1, 1, 3),
+                                   &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_DOUBLE_EQ(P(0, 0), 4.0);
+  // Zero noise: P = 0 exactly, residual 0.
+  s = SolveLyapunovBlockTriangular(kD, 0.5 * Matrix::Identity(4, 4), Matrix::Zero(4, 4), &P);
+  ASSERT_EQ(s.status, SolveStatus::kSuccess);
+  EXPECT_TRUE(P.isZero(0.0));
+  EXPECT_EQ(s.relative_residual, 0.0);
+}
+
 // ---- through LyapunovSolver ------------------------------------------------------------------
 
 TEST(BlockTriangularSolve, LyapunovSolverMethodAndAuto) {

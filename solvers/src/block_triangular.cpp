@@ -1,14 +1,22 @@
 // Block-triangular (BTF) Lyapunov/Stein solver and partial steady state. The recurrences and
 // the steady-state rule are in docs/block-triangular.md.
 //
-// Organisation: a symbolic pass over the pairs of diagonal blocks (i <= j) decides which
-// blocks of P are structurally nonzero, which are determined (partial steady state) and at
-// which "level" each can be computed (1 + the highest level it depends on). The numeric pass
-// then runs level by level, every block of a level in parallel; each block is summed in a
-// fixed order, so the result does not depend on the thread count.
+// Organisation:
+// - Full solve (SolveLyapunovBlockTriangular, SparseBlockSolver): one scan of A and of Q for
+//   their nonzeros, a work-list closure that visits only the structurally nonzero block pairs,
+//   compact block storage, back-substitution in "push" form (each final block adds its
+//   products to the blocks it drives), scalar pairs in closed form, P written once. Serial.
+// - Partial steady state (BlockCore): a symbolic pass over all pairs of diagonal blocks
+//   (i <= j) decides which blocks of P are structurally nonzero, which are determined and at
+//   which "level" each can be computed (1 + the highest level it depends on). The numeric
+//   pass then runs level by level, every block of a level in parallel; each block is summed in
+//   a fixed order, so the result does not depend on the thread count.
 #include "covprop/solvers/block_triangular.hpp"
 
 #include <btf.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -19,7 +27,9 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -70,6 +80,26 @@ struct Pattern {
   std::vector<int> row;        // nnz
 };
 
+// True when the 16 doubles at x hold a nonzero (-0.0 counts as zero): the OR of their bit
+// patterns without the sign bit. Branch-free, so the compiler vectorizes it; a structured
+// matrix is mostly zeros, and this keeps the scan near memory speed.
+inline bool AnyNonzero16(const double* x) {
+#if defined(__SSE2__)
+  __m128i acc = _mm_setzero_si128();
+  for (int t = 0; t < 16; t += 2)
+    acc = _mm_or_si128(acc, _mm_loadu_si128(reinterpret_cast<const __m128i*>(x + t)));
+  acc = _mm_slli_epi64(acc, 1);  // drop the sign bits
+  return _mm_movemask_epi8(_mm_cmpeq_epi8(acc, _mm_setzero_si128())) != 0xFFFF;
+#else
+  std::uint64_t bits[16];
+  std::memcpy(bits, x, sizeof bits);
+  std::uint64_t acc = 0;
+  for (int t = 0; t < 16; ++t) acc |= bits[t];
+  return (acc << 1) != 0;
+#endif
+}
+
+// One pass, 16 entries at a time (AnyNonzero16).
 Pattern PatternOf(const Matrix& A) {
   const Index n = A.rows();
   Pattern p;
@@ -77,7 +107,13 @@ Pattern PatternOf(const Matrix& A) {
   p.row.reserve(static_cast<std::size_t>(4 * n));
   for (Index c = 0; c < n; ++c) {
     const double* col = A.data() + c * n;
-    for (Index r = 0; r < n; ++r)
+    Index r = 0;
+    for (; r + 16 <= n; r += 16) {
+      if (!AnyNonzero16(col + r)) continue;
+      for (int t = 0; t < 16; ++t)
+        if (col[r + t] != 0.0) p.row.push_back(static_cast<int>(r + t));
+    }
+    for (; r < n; ++r)
       if (col[r] != 0.0) p.row.push_back(static_cast<int>(r));
     p.col_start[c + 1] = static_cast<int>(p.row.size());
   }
@@ -189,48 +225,11 @@ bool BlockEigenvalues(const Matrix& A, const BlockStructure& s, ComplexVector* e
   return true;
 }
 
-bool IsPositiveSemidefiniteByComponents(const Matrix& Q, double delta) {
-  const Index n = Q.rows();
-  if (n == 0) return true;
-  if (delta < 0)
-    delta = 64.0 * n * std::numeric_limits<double>::epsilon() *
-            Q.cwiseAbs().colwise().sum().maxCoeff();
-  // Union-find over the nonzeros of the upper triangle.
-  std::vector<Index> parent(n);
-  std::iota(parent.begin(), parent.end(), Index{0});
-  auto find = [&](Index x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (Index c = 0; c < n; ++c)
-    for (Index r = 0; r < c; ++r)
-      if (Q(r, c) != 0.0) {
-        const Index a = find(r), b = find(c);
-        if (a != b) parent[std::max(a, b)] = std::min(a, b);
-      }
-  std::vector<std::vector<Index>> members(n);
-  for (Index i = 0; i < n; ++i) members[find(i)].push_back(i);
-  for (const auto& m : members) {
-    if (m.empty()) continue;
-    if (m.size() == 1) {
-      if (!(Q(m[0], m[0]) + delta > 0.0)) return false;
-      continue;
-    }
-    const Index k = static_cast<Index>(m.size());
-    Matrix S(k, k);
-    for (Index c = 0; c < k; ++c)
-      for (Index r = 0; r < k; ++r) S(r, c) = Q(m[r], m[c]);
-    S.diagonal().array() += delta;
-    Eigen::LLT<Eigen::Ref<Matrix>> llt(S);
-    if (llt.info() != Eigen::Success) return false;
-  }
-  return true;
-}
-
 namespace {
 
 // Mode of the core: the full equation (every block, uniqueness checked by the caller) or the
-// partial steady state (only the blocks that converge).
+// partial steady state (only the blocks that converge). PartialSteadyState uses kPartial;
+// SolveLyapunovBlockTriangular runs SparseBlockSolver below (no O(K^2) symbolic arrays).
 enum class Mode { kFull, kPartial };
 
 // Diagonal block data: the block of A, its real Schur form, eigenvalue bounds.
@@ -493,14 +492,6 @@ bool BlockCore::Solve(Mode mode, const Matrix& Q, Matrix* Pp, std::string* error
     }
   };
   int max_level = -1;
-  // Fast path of the continuous full solve: A_ik != 0 lookup and nonzero partners per block.
-  std::vector<char> coupled;
-  std::vector<std::vector<int>> nz_partners(K_);
-  if (!discrete && mode == Mode::kFull) {
-    coupled.assign(KK, 0);
-    for (int i = 0; i < K_; ++i)
-      for (const auto& [k, unused] : off_[i]) coupled[Idx(i, k)] = 1;
-  }
   for (int j = K_ - 1; j >= 0; --j) {
     if (discrete) {
       // V_kj for k > j: its P blocks (k, l), l in D+(j), lie in columns > j or are (j, k).
@@ -519,31 +510,7 @@ bool BlockCore::Solve(Mode mode, const Matrix& Q, Matrix* Pp, std::string* error
     }
     for (int i = j; i >= 0; --i) {
       Agg g;
-      if (!discrete && mode == Mode::kFull) {
-        // Every block is determined: only the nonzero dependencies matter. Walk the shorter
-        // of "blocks coupled to i" and "known nonzero partners of j" (a navigation block
-        // coupled to hundreds of sensors meets a column with two nonzeros).
-        if (off_[i].size() <= nz_partners[j].size()) {
-          for (const auto& [k, unused] : off_[i]) {
-            const std::size_t s = Sym(k, j);
-            if (nz_[s]) g.AddP(1, 1, level_[s]);
-          }
-        } else {
-          for (int k : nz_partners[j])
-            if (k > i && coupled[Idx(i, k)]) g.AddP(1, 1, level_[Sym(k, j)]);
-        }
-        if (i != j) {
-          if (off_[j].size() <= nz_partners[i].size()) {
-            for (const auto& [l, unused] : off_[j]) {
-              const std::size_t s = Sym(i, l);
-              if (nz_[s]) g.AddP(1, 1, level_[s]);
-            }
-          } else {
-            for (int l : nz_partners[i])
-              if (l > j && coupled[Idx(j, l)]) g.AddP(1, 1, level_[Sym(i, l)]);
-          }
-        }
-      } else if (!discrete) {
+      if (!discrete) {
         for (const auto& [k, unused] : off_[i]) {
           const std::size_t s = Sym(k, j);
           g.AddP(det_[s], nz_[s], level_[s]);
@@ -571,10 +538,6 @@ bool BlockCore::Solve(Mode mode, const Matrix& Q, Matrix* Pp, std::string* error
       det_[u] = pair_ok && g.det;
       nz_[u] = det_[u] && (qnz[u] || g.nz);
       level_[u] = nz_[u] ? g.level + 1 : -1;
-      if (nz_[u]) {
-        nz_partners[j].push_back(i);
-        if (i != j) nz_partners[i].push_back(j);
-      }
       max_level = std::max(max_level, level_[u]);
       if (discrete) {
         const std::size_t v = Idx(i, j);
@@ -693,13 +656,17 @@ double SparseResidual(EquationKind kind, const Matrix& A, const Pattern& pat, co
   return denom > 0 ? nr / denom : nr;
 }
 
-void CheckInputs(const Matrix& A, const Matrix& Q) {
+void CheckSizes(const Matrix& A, const Matrix& Q) {
   if (A.rows() != A.cols())
     throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
                                 std::to_string(A.cols()) + ")");
   if (Q.rows() != A.rows() || Q.cols() != A.cols())
     throw std::invalid_argument("Q must be " + std::to_string(A.rows()) + " x " +
                                 std::to_string(A.rows()) + " (it is " + SizeText(Q) + ")");
+}
+
+void CheckInputs(const Matrix& A, const Matrix& Q) {
+  CheckSizes(A, Q);
   RequireFinite(A, "A");
   RequireFinite(Q, "Q");
 }
@@ -712,13 +679,839 @@ BlockTriangularOptions Checked(const BlockTriangularOptions& options) {
 
 }  // namespace
 
+// ---- Sparse full solve ------------------------------------------------------------------------
+// SolveLyapunovBlockTriangular works on the nonzeros only: one scan of A and one of Q (dense
+// input), a work-list closure for the structurally nonzero block pairs of P, and compact
+// storage of those blocks. Nothing is O(n^2) except the two scans and writing P.
+
+namespace {
+
+// Nonzeros of a dense matrix by columns. NaN counts as nonzero (NaN != 0), so the finiteness
+// check needs to look at the nonzeros only.
+struct Nonzeros {
+  std::vector<int> col_start, row;
+  std::vector<double> val;
+};
+
+// One pass over M, 16 entries at a time.
+void ScanNonzeros(const Matrix& M, Nonzeros* z) {
+  const Index rows = M.rows(), cols = M.cols();
+  z->col_start.assign(cols + 1, 0);
+  z->row.clear();
+  z->val.clear();
+  for (Index c = 0; c < cols; ++c) {
+    const double* col = M.data() + c * rows;
+    Index r = 0;
+    for (; r + 16 <= rows; r += 16) {
+      if (!AnyNonzero16(col + r)) continue;
+      for (int t = 0; t < 16; ++t)
+        if (col[r + t] != 0.0) {
+          z->row.push_back(static_cast<int>(r + t));
+          z->val.push_back(col[r + t]);
+        }
+    }
+    for (; r < rows; ++r)
+      if (col[r] != 0.0) {
+        z->row.push_back(static_cast<int>(r));
+        z->val.push_back(col[r]);
+      }
+    z->col_start[c + 1] = static_cast<int>(z->row.size());
+  }
+}
+
+// RequireFinite's message for the first non-finite entry (column-major, as RequireFinite).
+void RequireFiniteNonzeros(const Nonzeros& z, const char* name) {
+  const int cols = static_cast<int>(z.col_start.size()) - 1;
+  for (int c = 0; c < cols; ++c)
+    for (int q = z.col_start[c]; q < z.col_start[c + 1]; ++q)
+      if (!std::isfinite(z.val[q]))
+        throw std::invalid_argument(std::string(name) + " has a non-finite entry at (" +
+                                    std::to_string(z.row[q] + 1) + ", " +
+                                    std::to_string(c + 1) + ")");
+}
+
+// Exact symmetry from the nonzeros: if every nonzero Q(r, c) equals Q(c, r), the nonzero set
+// is closed under transposition, so every zero is mirrored by a zero too.
+bool IsSymmetricFromNonzeros(const Matrix& Q, const Nonzeros& z) {
+  const int n = static_cast<int>(Q.rows());
+  for (int c = 0; c < n; ++c)
+    for (int q = z.col_start[c]; q < z.col_start[c + 1]; ++q)
+      if (Q(c, z.row[q]) != z.val[q]) return false;
+  return true;
+}
+
+Pattern PatternFromNonzeros(const Nonzeros& z) {
+  Pattern p;
+  p.col_start = z.col_start;
+  p.row = z.row;
+  return p;
+}
+
+// PSD test by connected components of Q's graph (see IsPositiveSemidefiniteByComponents),
+// from the nonzeros of a symmetric Q.
+bool PsdByComponents(const Matrix& Q, const Nonzeros& z, double delta) {
+  const int n = static_cast<int>(Q.rows());
+  if (n == 0) return true;
+  if (delta < 0) {
+    double norm1 = 0;
+    for (int c = 0; c < n; ++c) {
+      double s = 0;
+      for (int q = z.col_start[c]; q < z.col_start[c + 1]; ++q) s += std::abs(z.val[q]);
+      norm1 = std::max(norm1, s);
+    }
+    delta = 64.0 * n * std::numeric_limits<double>::epsilon() * norm1;
+  }
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (int c = 0; c < n; ++c)
+    for (int q = z.col_start[c]; q < z.col_start[c + 1]; ++q) {
+      const int r = z.row[q];
+      if (r >= c) continue;
+      const int a = find(r), b = find(c);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  // Members grouped by root (counting sort, ascending within a component).
+  std::vector<int> count(n + 1, 0), root(n);
+  for (int i = 0; i < n; ++i) ++count[(root[i] = find(i)) + 1];
+  for (int i = 0; i < n; ++i) count[i + 1] += count[i];
+  std::vector<int> members(n), fill(count.begin(), count.end() - 1);
+  for (int i = 0; i < n; ++i) members[fill[root[i]]++] = i;
+  Matrix S;
+  for (int g = 0; g < n; ++g) {
+    const int k = count[g + 1] - count[g];
+    if (k == 0) continue;
+    const int* m = members.data() + count[g];
+    if (k == 1) {
+      if (!(Q(m[0], m[0]) + delta > 0.0)) return false;
+      continue;
+    }
+    S.resize(k, k);
+    for (int c = 0; c < k; ++c)
+      for (int r = 0; r < k; ++r) S(r, c) = Q(m[r], m[c]);
+    S.diagonal().array() += delta;
+    Eigen::LLT<Eigen::Ref<Matrix>> llt(S);
+    if (llt.info() != Eigen::Success) return false;
+  }
+  return true;
+}
+
+// Open-addressing set of block pairs (i, j), i <= j, mapping each to its insertion index.
+class PairSet {
+ public:
+  explicit PairSet(std::size_t expected) {
+    std::size_t cap = 16;
+    while (cap < 2 * expected) cap *= 2;
+    SetCapacity(cap);
+  }
+  // Index of the pair; inserted (and *inserted = true) if new.
+  int Insert(int i, int j, bool* inserted) {
+    if (2 * (size_ + 1) > keys_.size()) Grow();
+    const std::uint64_t key = Key(i, j);
+    std::size_t h = Hash(key);
+    while (keys_[h] != kEmpty) {
+      if (keys_[h] == key) {
+        *inserted = false;
+        return index_[h];
+      }
+      h = (h + 1) & (keys_.size() - 1);
+    }
+    keys_[h] = key;
+    index_[h] = static_cast<int>(size_);
+    *inserted = true;
+    return static_cast<int>(size_++);
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  static std::uint64_t Key(int i, int j) {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) |
+           static_cast<std::uint32_t>(j);
+  }
+  // Fibonacci hashing: the top bits of the product depend on both halves of the key.
+  std::size_t Hash(std::uint64_t key) const {
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_);
+  }
+  void SetCapacity(std::size_t cap) {
+    keys_.assign(cap, kEmpty);
+    index_.resize(cap);
+    shift_ = 64;
+    while ((std::size_t{1} << (64 - shift_)) < cap) --shift_;
+  }
+  void Grow() {
+    std::vector<std::uint64_t> old_keys;
+    std::vector<int> old_index;
+    old_keys.swap(keys_);
+    old_index.swap(index_);
+    SetCapacity(2 * old_keys.size());
+    for (std::size_t t = 0; t < old_keys.size(); ++t) {
+      if (old_keys[t] == kEmpty) continue;
+      std::size_t h = Hash(old_keys[t]);
+      while (keys_[h] != kEmpty) h = (h + 1) & (keys_.size() - 1);
+      keys_[h] = old_keys[t];
+      index_[h] = old_index[t];
+    }
+  }
+  std::vector<std::uint64_t> keys_;
+  std::vector<int> index_;
+  std::size_t size_ = 0;
+  int shift_ = 64;
+};
+
+// Above this many multiply-adds a block product goes to Eigen (BLAS); below, plain loops
+// (no dispatch overhead for the 9 x 1 and 1 x 1 products that dominate sensor models).
+constexpr long kSmallProduct = 4096;
+
+// AddProduct below the BLAS threshold, the transpositions fixed at compile time. With A
+// transposed every entry of C is a dot product of two contiguous columns.
+template <bool TA, bool TB>
+void SmallProduct(int m, int n, int k, double alpha, const double* A, int lda, const double* B,
+                  int ldb, double* C, int ldc) {
+  for (int j = 0; j < n; ++j) {
+    double* cj = C + static_cast<std::size_t>(j) * ldc;
+    if constexpr (TA) {
+      for (int r = 0; r < m; ++r) {
+        const double* ar = A + static_cast<std::size_t>(r) * lda;
+        double sum = 0;
+        for (int t = 0; t < k; ++t)
+          sum += ar[t] * (TB ? B[j + static_cast<std::size_t>(t) * ldb]
+                             : B[t + static_cast<std::size_t>(j) * ldb]);
+        cj[r] += alpha * sum;
+      }
+    } else {
+      for (int t = 0; t < k; ++t) {
+        const double b = alpha * (TB ? B[j + static_cast<std::size_t>(t) * ldb]
+                                     : B[t + static_cast<std::size_t>(j) * ldb]);
+        const double* at = A + static_cast<std::size_t>(t) * lda;
+        for (int r = 0; r < m; ++r) cj[r] += at[r] * b;
+      }
+    }
+  }
+}
+
+// C (m x n, leading dimension ldc) += alpha op(A) op(B), op(X) = X or X^T, inner size k.
+// A is stored m x k (lda) or, transposed, k x m; B is k x n (ldb) or n x k.
+void AddProduct(int m, int n, int k, double alpha, const double* A, int lda, bool ta,
+                const double* B, int ldb, bool tb, double* C, int ldc) {
+  if (m == 0 || n == 0 || k == 0) return;
+  if (static_cast<long>(m) * n * k > kSmallProduct) {
+    using Map = Eigen::Map<const Matrix, 0, Eigen::OuterStride<>>;
+    Eigen::Map<Matrix, 0, Eigen::OuterStride<>> Cm(C, m, n, Eigen::OuterStride<>(ldc));
+    const Map Am(A, ta ? k : m, ta ? m : k, Eigen::OuterStride<>(lda));
+    const Map Bm(B, tb ? n : k, tb ? k : n, Eigen::OuterStride<>(ldb));
+    if (!ta && !tb) Cm.noalias() += alpha * Am * Bm;
+    else if (!ta) Cm.noalias() += alpha * Am * Bm.transpose();
+    else if (!tb) Cm.noalias() += alpha * Am.transpose() * Bm;
+    else Cm.noalias() += alpha * Am.transpose() * Bm.transpose();
+    return;
+  }
+  switch ((ta ? 2 : 0) + (tb ? 1 : 0)) {
+    case 0: SmallProduct<false, false>(m, n, k, alpha, A, lda, B, ldb, C, ldc); break;
+    case 1: SmallProduct<false, true>(m, n, k, alpha, A, lda, B, ldb, C, ldc); break;
+    case 2: SmallProduct<true, false>(m, n, k, alpha, A, lda, B, ldb, C, ldc); break;
+    default: SmallProduct<true, true>(m, n, k, alpha, A, lda, B, ldb, C, ldc); break;
+  }
+}
+
+// Solves (alpha T + beta I) y = r in place (r := y), T m x m quasi-upper-triangular (real
+// Schur form, leading dimension m): back substitution, 2 x 2 blocks by Gaussian elimination
+// with partial pivoting.
+void SolveShiftedQuasiTriangular(int m, const double* T, double alpha, double beta, double* y) {
+  auto t = [&](int r, int c) { return T[r + static_cast<std::size_t>(c) * m]; };
+  int k = m - 1;
+  while (k >= 0) {
+    if (k > 0 && t(k, k - 1) != 0.0) {
+      double a = alpha * t(k - 1, k - 1) + beta, b = alpha * t(k - 1, k);
+      double c = alpha * t(k, k - 1), d = alpha * t(k, k) + beta;
+      double e = y[k - 1], f = y[k];
+      if (std::abs(c) > std::abs(a)) std::swap(a, c), std::swap(b, d), std::swap(e, f);
+      const double l = c / a;
+      const double y2 = (f - l * e) / (d - l * b);
+      const double y1 = (e - b * y2) / a;
+      y[k - 1] = y1;
+      y[k] = y2;
+      const double* c1 = T + static_cast<std::size_t>(k - 1) * m;
+      const double* c2 = T + static_cast<std::size_t>(k) * m;
+      for (int r = 0; r < k - 1; ++r) y[r] -= alpha * (c1[r] * y1 + c2[r] * y2);
+      k -= 2;
+    } else {
+      const double yk = y[k] / (alpha * t(k, k) + beta);
+      y[k] = yk;
+      const double* ck = T + static_cast<std::size_t>(k) * m;
+      for (int r = 0; r < k; ++r) y[r] -= alpha * ck[r] * yk;
+      k -= 1;
+    }
+  }
+}
+
+class SparseBlockSolver {
+ public:
+  SparseBlockSolver(EquationKind kind, const Nonzeros& a_nz, const BlockStructure& s)
+      : kind_(kind), a_nz_(a_nz), s_(s), K_(s.num_blocks()) {}
+
+  /// Diagonal blocks, their Schur forms and the coupling blocks. False and a message on a
+  /// Schur failure; throws std::invalid_argument when A is not block upper triangular in s.
+  bool Analyze(std::string* error);
+  /// Eigenvalues in block order.
+  const ComplexVector& eigenvalues() const { return eigenvalues_; }
+  /// Structural closure, numeric back-substitution, P in the original order.
+  bool Solve(const Matrix& Q, const Nonzeros& q_nz, Matrix* P, std::string* error);
+  /// Number of structurally nonzero block pairs i <= j (after Solve).
+  int num_pairs() const { return static_cast<int>(pair_i_.size()); }
+  /// Contract relative residual of the computed P (after Solve), from its nonzero blocks with
+  /// fresh products (nothing from the solve is reused but P). False when a product lands
+  /// outside the block pattern (then the caller computes it the dense way).
+  bool Residual(const Matrix& Q, const Nonzeros& q_nz, double* residual);
+
+ private:
+  bool Continuous() const { return kind_ == EquationKind::kContinuous; }
+  int Start(int b) const { return s_.block_start[b]; }
+  int Size(int b) const { return s_.block_start[b + 1] - s_.block_start[b]; }
+  // Block of P for the entry e of some partners list, as the block whose rows belong to
+  // block `rows` (one of the pair's two blocks): P_{rows,other} = op(data) with leading
+  // dimension ld (transposed when the pair is stored the other way round).
+  struct View {
+    const double* data;
+    int ld;
+    bool t;
+  };
+  View PView(int e, int rows) const {
+    const int p = partner_pair_[e];
+    const double* d = values_.data() + pair_offset_[p];
+    return pair_i_[p] == rows ? View{d, Size(rows), false} : View{d, Size(pair_i_[p]), true};
+  }
+  void SolveKernel(int i, int j, double* C, double* work) const;
+
+  EquationKind kind_;
+  const Nonzeros& a_nz_;
+  const BlockStructure& s_;
+  int K_;
+  std::vector<int> pos_;  // permuted position of every original state
+  // Diagonal blocks: A_ii, and for blocks of size >= 2 its Schur form A_ii = U T U^T.
+  std::vector<std::size_t> diag_offset_;
+  std::vector<double> diag_A_, diag_T_, diag_U_;
+  ComplexVector eigenvalues_;
+  // Coupling blocks A_ik (k in D(i)) in CSR by i, ascending k.
+  std::vector<int> couple_start_, couple_block_;
+  std::vector<std::size_t> couple_offset_;
+  std::vector<double> couple_A_;
+  // U(k) = blocks i < k with A_ik != 0 (ascending), in CSR by k, with the entry of A_ik in
+  // the coupling lists.
+  std::vector<int> driven_start_, driven_block_, driven_entry_;
+  // Nonzero pairs i <= j (index p) and their storage; partners(b) in CSR by b, ascending.
+  std::vector<int> pair_i_, pair_j_;
+  std::vector<std::size_t> pair_offset_;
+  std::vector<double> values_;
+  std::vector<int> partner_start_, partner_block_, partner_pair_;
+  // Entries of pair p = (i, j): of i in partners(j) and of j in partners(i).
+  std::vector<int> pair_entry_ij_, pair_entry_ji_;
+  // One block per entry of partners(j): discrete V_kj = sum_{l in D(j) + {j}} P_kl A_jl^T
+  // (V'_kj while column j is being solved); continuous V'_kj = sum_{l in D(j)} P_kl A_jl^T.
+  std::vector<std::size_t> v_offset_;
+  std::vector<double> v_values_;
+};
+
+bool SparseBlockSolver::Analyze(std::string* error) {
+  const int n = s_.n;
+  pos_.resize(n);
+  for (int p = 0; p < n; ++p) pos_[s_.permutation[p]] = p;
+  diag_offset_.resize(K_ + 1);
+  diag_offset_[0] = 0;
+  for (int b = 0; b < K_; ++b)
+    diag_offset_[b + 1] = diag_offset_[b] + static_cast<std::size_t>(Size(b)) * Size(b);
+  diag_A_.assign(diag_offset_[K_], 0.0);
+  // Off-diagonal entries bucketed by row block (counting sort); columns are visited in the
+  // permuted order, so every bucket comes out sorted by column block.
+  std::vector<int> row_count(K_ + 1, 0);
+  for (int c = 0; c < n; ++c) {
+    const int bc = s_.block_of_state[c];
+    for (int q = a_nz_.col_start[c]; q < a_nz_.col_start[c + 1]; ++q) {
+      const int br = s_.block_of_state[a_nz_.row[q]];
+      if (br == bc) {
+        diag_A_[diag_offset_[br] + (pos_[c] - Start(bc)) * static_cast<std::size_t>(Size(br)) +
+                (pos_[a_nz_.row[q]] - Start(br))] = a_nz_.val[q];
+      } else if (br > bc) {
+        throw std::invalid_argument(
+            "block structure does not belong to A (A is not block upper triangular in it)");
+      } else {
+        ++row_count[br + 1];
+      }
+    }
+  }
+  for (int b = 0; b < K_; ++b) row_count[b + 1] += row_count[b];
+  const int n_off = row_count[K_];
+  std::vector<int> fill(row_count.begin(), row_count.end() - 1);
+  std::vector<int> off_col(n_off);  // permuted column position
+  std::vector<int> off_row(n_off);  // permuted row position
+  std::vector<double> off_val(n_off);
+  for (int pc = 0; pc < n; ++pc) {
+    const int c = s_.permutation[pc], bc = s_.block_of_state[c];
+    for (int q = a_nz_.col_start[c]; q < a_nz_.col_start[c + 1]; ++q) {
+      const int br = s_.block_of_state[a_nz_.row[q]];
+      if (br == bc) continue;
+      const int t = fill[br]++;
+      off_col[t] = pc;
+      off_row[t] = pos_[a_nz_.row[q]];
+      off_val[t] = a_nz_.val[q];
+    }
+  }
+  couple_start_.assign(K_ + 1, 0);
+  couple_block_.clear();
+  couple_offset_.clear();
+  std::size_t total = 0;
+  std::vector<int> block_of_pos(n);
+  for (int b = 0; b < K_; ++b)
+    for (int p = Start(b); p < Start(b + 1); ++p) block_of_pos[p] = b;
+  for (int i = 0; i < K_; ++i) {
+    for (int t = row_count[i]; t < row_count[i + 1]; ++t) {
+      const int k = block_of_pos[off_col[t]];
+      if (couple_block_.size() > static_cast<std::size_t>(couple_start_[i]) &&
+          couple_block_.back() == k)
+        continue;
+      couple_block_.push_back(k);
+      couple_offset_.push_back(total);
+      total += static_cast<std::size_t>(Size(i)) * Size(k);
+    }
+    couple_start_[i + 1] = static_cast<int>(couple_block_.size());
+  }
+  couple_A_.assign(total, 0.0);
+  for (int i = 0; i < K_; ++i) {
+    int e = couple_start_[i];
+    for (int t = row_count[i]; t < row_count[i + 1]; ++t) {
+      const int k = block_of_pos[off_col[t]];
+      while (couple_block_[e] != k) ++e;
+      couple_A_[couple_offset_[e] + (off_col[t] - Start(k)) * static_cast<std::size_t>(Size(i)) +
+                (off_row[t] - Start(i))] = off_val[t];
+    }
+  }
+  // Reverse coupling U(k).
+  driven_start_.assign(K_ + 1, 0);
+  for (int k : couple_block_) ++driven_start_[k + 1];
+  for (int b = 0; b < K_; ++b) driven_start_[b + 1] += driven_start_[b];
+  driven_block_.resize(couple_block_.size());
+  driven_entry_.resize(couple_block_.size());
+  std::vector<int> dfill(driven_start_.begin(), driven_start_.end() - 1);
+  for (int i = 0; i < K_; ++i)
+    for (int e = couple_start_[i]; e < couple_start_[i + 1]; ++e) {
+      driven_entry_[dfill[couple_block_[e]]] = e;
+      driven_block_[dfill[couple_block_[e]]++] = i;
+    }
+  // Schur forms (blocks of size >= 2) and eigenvalues.
+  diag_T_ = diag_A_;
+  diag_U_.assign(diag_offset_[K_], 0.0);
+  eigenvalues_.resize(n);
+  Matrix D;
+  internal::RealSchurForm schur;
+  for (int b = 0; b < K_; ++b) {
+    const int m = Size(b);
+    const double* a = diag_A_.data() + diag_offset_[b];
+    if (m == 1) {
+      eigenvalues_(Start(b)) = a[0];
+      diag_U_[diag_offset_[b]] = 1.0;
+      continue;
+    }
+    D = Eigen::Map<const Matrix>(a, m, m);
+    std::string why;
+    if (!internal::ComputeRealSchur(D, &schur, &why, true)) {
+      *error = "Schur decomposition of diagonal block " + std::to_string(b) + " failed: " + why;
+      return false;
+    }
+    Eigen::Map<Matrix>(diag_T_.data() + diag_offset_[b], m, m) = schur.T;
+    Eigen::Map<Matrix>(diag_U_.data() + diag_offset_[b], m, m) = schur.U;
+    eigenvalues_.segment(Start(b), m) = schur.eigenvalues;
+  }
+  return true;
+}
+
+// On entry C (mi x mj) = Q_ij + forcing; on exit P_ij solving A_ii X + X A_jj^T = -C
+// (continuous) or A_ii X A_jj^T - X = -C (discrete). work: 2 mi mj doubles.
+void SparseBlockSolver::SolveKernel(int i, int j, double* C, double* work) const {
+  const int mi = Size(i), mj = Size(j);
+  const bool cont = Continuous();
+  if (mi == 1 && mj == 1) {
+    const double ti = diag_T_[diag_offset_[i]], tj = diag_T_[diag_offset_[j]];
+    // fma: 1 - t_i t_j with one rounding (cancellation for |t| near 1 would cost digits).
+    C[0] = cont ? -C[0] / (ti + tj) : C[0] / std::fma(-ti, tj, 1.0);
+    return;
+  }
+  const double* Ti = diag_T_.data() + diag_offset_[i];
+  const double* Tj = diag_T_.data() + diag_offset_[j];
+  const double* Ui = diag_U_.data() + diag_offset_[i];
+  const double* Uj = diag_U_.data() + diag_offset_[j];
+  const std::size_t mm = static_cast<std::size_t>(mi) * mj;
+  double* Y = work;       // Schur-basis right-hand side / solution
+  double* Z = work + mm;  // scratch
+  if (mj == 1 || mi == 1) {
+    // A column (row) of P: one shifted quasi-triangular solve with the larger block.
+    const int m = mj == 1 ? mi : mj;
+    const double* T = mj == 1 ? Ti : Tj;
+    const double* U = mj == 1 ? Ui : Uj;
+    const double other = mj == 1 ? diag_T_[diag_offset_[j]] : diag_T_[diag_offset_[i]];
+    std::fill(Y, Y + m, 0.0);
+    AddProduct(m, 1, m, -1.0, U, m, true, C, m, false, Y, m);  // Y = -U^T c
+    if (cont) SolveShiftedQuasiTriangular(m, T, 1.0, other, Y);
+    else SolveShiftedQuasiTriangular(m, T, other, -1.0, Y);
+    std::fill(C, C + m, 0.0);
+    AddProduct(m, 1, m, 1.0, U, m, false, Y, m, false, C, m);  // c = U y
+    return;
+  }
+  // Y = U_i^T (-C) U_j, triangular solve, C = U_i Y U_j^T.
+  std::fill(Z, Z + mm, 0.0);
+  AddProduct(mi, mj, mi, -1.0, Ui, mi, true, C, mi, false, Z, mi);
+  std::fill(Y, Y + mm, 0.0);
+  AddProduct(mi, mj, mj, 1.0, Z, mi, false, Uj, mj, false, Y, mi);
+  Eigen::Map<Matrix> Ym(Y, mi, mj);
+  const Eigen::Map<const Matrix> Tim(Ti, mi, mi), Tjm(Tj, mj, mj);
+  if (i == j) {
+    for (int c = 0; c < mj; ++c)  // symmetrize (rounding of the two transformations)
+      for (int r = c + 1; r < mi; ++r) Ym(r, c) = Ym(c, r) = 0.5 * (Ym(r, c) + Ym(c, r));
+    if (cont) internal::SolveLyapunovTriangular(Tim, Ym, true);
+    else internal::SolveSteinTriangular(Tim, Ym, true);
+  } else {
+    if (cont) internal::SolveSylvesterTriangular(Tim, Tjm, Ym);
+    else internal::SolveSteinSylvesterTriangular(Tim, Tjm, Ym);
+  }
+  std::fill(Z, Z + mm, 0.0);
+  AddProduct(mi, mj, mi, 1.0, Ui, mi, false, Y, mi, false, Z, mi);
+  std::fill(C, C + mm, 0.0);
+  AddProduct(mi, mj, mj, 1.0, Z, mi, false, Uj, mj, true, C, mi);
+  if (i == j)
+    for (int c = 0; c < mj; ++c)
+      for (int r = c + 1; r < mi; ++r) {
+        const double v = 0.5 * (C[r + c * mi] + C[c + r * mi]);
+        C[r + c * mi] = C[c + r * mi] = v;
+      }
+}
+
+bool SparseBlockSolver::Solve(const Matrix& Q, const Nonzeros& q_nz, Matrix* P,
+                              std::string* error) {
+  const int n = s_.n;
+  // 1. Structurally nonzero pairs: Q's nonzero blocks, closed under
+  //    P_kl != 0  =>  P_il != 0 for i in U(k), and P_kj != 0 for j in U(l)
+  //    (the continuous forcing; the discrete forcing A_ik P_kl A_jl^T reaches the same closure
+  //    through (i, l)). Generically (no exact cancellation) these are the nonzero blocks of P.
+  PairSet set(static_cast<std::size_t>(q_nz.row.size()) + 2 * K_);
+  pair_i_.clear();
+  pair_j_.clear();
+  auto add = [&](int a, int b) {
+    if (a > b) std::swap(a, b);
+    bool inserted;
+    set.Insert(a, b, &inserted);
+    if (inserted) pair_i_.push_back(a), pair_j_.push_back(b);
+  };
+  for (int c = 0; c < n; ++c) {
+    const int bc = s_.block_of_state[c];
+    for (int q = q_nz.col_start[c]; q < q_nz.col_start[c + 1]; ++q) {
+      const int br = s_.block_of_state[q_nz.row[q]];
+      if (br <= bc) add(br, bc);  // the mirrored entry adds the other half
+    }
+  }
+  for (std::size_t t = 0; t < pair_i_.size(); ++t) {  // work list: pair_i_ grows
+    const int k = pair_i_[t], l = pair_j_[t];
+    for (int e = driven_start_[k]; e < driven_start_[k + 1]; ++e) add(driven_block_[e], l);
+    for (int e = driven_start_[l]; e < driven_start_[l + 1]; ++e) add(k, driven_block_[e]);
+  }
+  const int np = static_cast<int>(pair_i_.size());
+  // 2. Pairs by column j (ascending i): counting sort on j, then on i within the column.
+  std::vector<int> col_start(K_ + 1, 0), by_col(np);
+  for (int p = 0; p < np; ++p) ++col_start[pair_j_[p] + 1];
+  for (int b = 0; b < K_; ++b) col_start[b + 1] += col_start[b];
+  {
+    std::vector<int> fill(col_start.begin(), col_start.end() - 1);
+    for (int p = 0; p < np; ++p) by_col[fill[pair_j_[p]]++] = p;
+    for (int j = 0; j < K_; ++j)
+      std::sort(by_col.begin() + col_start[j], by_col.begin() + col_start[j + 1],
+                [&](int a, int b) { return pair_i_[a] < pair_i_[b]; });
+  }
+  pair_offset_.resize(np);
+  std::size_t total = 0;
+  for (int t = 0; t < np; ++t) {
+    const int p = by_col[t];
+    pair_offset_[p] = total;
+    total += static_cast<std::size_t>(Size(pair_i_[p])) * Size(pair_j_[p]);
+  }
+  values_.assign(total, 0.0);
+  // partners(b): i of the pairs (i, b) and j of the pairs (b, j); filling column by column in
+  // ascending order leaves every list sorted.
+  partner_start_.assign(K_ + 1, 0);
+  for (int p = 0; p < np; ++p) {
+    ++partner_start_[pair_j_[p] + 1];
+    if (pair_i_[p] != pair_j_[p]) ++partner_start_[pair_i_[p] + 1];
+  }
+  for (int b = 0; b < K_; ++b) partner_start_[b + 1] += partner_start_[b];
+  const int ne = partner_start_[K_];
+  partner_block_.resize(ne);
+  partner_pair_.resize(ne);
+  {
+    std::vector<int> fill(partner_start_.begin(), partner_start_.end() - 1);
+    pair_entry_ij_.resize(np);
+    pair_entry_ji_.resize(np);
+    for (int t = 0; t < np; ++t) {
+      const int p = by_col[t], i = pair_i_[p], j = pair_j_[p];
+      pair_entry_ij_[p] = fill[j];
+      partner_block_[fill[j]] = i;
+      partner_pair_[fill[j]++] = p;
+      pair_entry_ji_[p] = i == j ? pair_entry_ij_[p] : fill[i];
+      if (i != j) {
+        partner_block_[fill[i]] = j;
+        partner_pair_[fill[i]++] = p;
+      }
+    }
+  }
+  const bool cont = Continuous();
+  // V storage, one block V_kj (m_k x m_j) per entry (k in partners(j)).
+  v_offset_.resize(ne);
+  std::size_t vt = 0;
+  for (int l = 0; l < K_; ++l)
+    for (int e = partner_start_[l]; e < partner_start_[l + 1]; ++e) {
+      v_offset_[e] = vt;
+      vt += static_cast<std::size_t>(Size(partner_block_[e])) * Size(l);
+    }
+  v_values_.assign(vt, 0.0);
+  // 3. Numeric back-substitution, columns j from the last, rows i from j up, in "push" form:
+  //    every block, once final, adds its products to the forcing of the blocks it drives, so
+  //    each nonzero product is formed once and no pair is ever searched for. Per column j:
+  //      V'_kj = sum_{l in D(j)} P_kl A_jl^T for the partners k of j (P_kl, l > j: final);
+  //      continuous: C_ij = Q_ij + sum_{k in D(i)} A_ik P_kj + V'_ij (i < j),
+  //                  C_jj = Q_jj + M + M^T, M = sum_{k in D(j)} A_jk P_kj;
+  //      discrete:   V_kj = V'_kj + P_kj A_jj^T, C_ij = Q_ij + A_ii V'_ij + sum_k A_ik V_kj.
+  //    The pushes come from k > j at the start of the column and from each P_ij (V_ij) as it
+  //    is solved (i descending, so the receiving pairs i' < i come later). Every sum runs in a
+  //    fixed order.
+  std::vector<int> slot(K_, -1);  // entry of block k in partners(j), for the current column
+  const int maxm = s_.MaxBlockSize();
+  std::vector<double> work(2 * static_cast<std::size_t>(maxm) * maxm);
+  auto push = [&](int k, int j, const View& X) {
+    // C_ij += A_ik X for i in U(k), i <= j (X = P_kj or V_kj, m_k x m_j).
+    const int mk = Size(k), mj = Size(j);
+    for (int d = driven_start_[k]; d < driven_start_[k + 1]; ++d) {
+      const int i = driven_block_[d];
+      if (i > j) break;
+      AddProduct(Size(i), mj, mk, 1.0, couple_A_.data() + couple_offset_[driven_entry_[d]],
+                 Size(i), false, X.data, X.ld, X.t,
+                 values_.data() + pair_offset_[partner_pair_[slot[i]]], Size(i));
+    }
+  };
+  for (int j = K_ - 1; j >= 0; --j) {
+    const int mj = Size(j), e0 = partner_start_[j], e1 = partner_start_[j + 1];
+    const double* Ajj = diag_A_.data() + diag_offset_[j];
+    for (int e = e0; e < e1; ++e) slot[partner_block_[e]] = e;
+    // Right-hand sides start as Q_ij (continuous diagonal: Q_jj / 2, see below).
+    for (int t = col_start[j]; t < col_start[j + 1]; ++t) {
+      const int p = by_col[t], i = pair_i_[p], mi = Size(i);
+      double* C = values_.data() + pair_offset_[p];
+      const double scale = cont && i == j ? 0.5 : 1.0;
+      for (int c = 0; c < mj; ++c)
+        for (int r = 0; r < mi; ++r)
+          C[r + static_cast<std::size_t>(c) * mi] =
+              scale * Q(s_.permutation[Start(i) + r], s_.permutation[Start(j) + c]);
+    }
+    // V'_kj (continuous: only k < j is used).
+    for (int c = couple_start_[j]; c < couple_start_[j + 1]; ++c) {
+      const int l = couple_block_[c], ml = Size(l);
+      const double* Ajl = couple_A_.data() + couple_offset_[c];
+      for (int e2 = partner_start_[l]; e2 < partner_start_[l + 1]; ++e2) {
+        const int k = partner_block_[e2];
+        if (cont && k >= j) break;
+        const View Pkl = PView(e2, k);
+        AddProduct(Size(k), mj, ml, 1.0, Pkl.data, Pkl.ld, Pkl.t, Ajl, mj, true,
+                   v_values_.data() + v_offset_[slot[k]], Size(k));
+      }
+    }
+    // Pushes of the partners k > j (their P_kj are final).
+    for (int e = e1 - 1; e >= e0 && partner_block_[e] > j; --e) {
+      const int k = partner_block_[e], mk = Size(k);
+      const View Pkj = PView(e, k);
+      if (cont) {
+        push(k, j, Pkj);
+      } else {
+        double* V = v_values_.data() + v_offset_[e];
+        AddProduct(mk, mj, mj, 1.0, Pkj.data, Pkj.ld, Pkj.t, Ajj, mj, true, V, mk);
+        push(k, j, View{V, mk, false});
+      }
+    }
+    for (int t = col_start[j + 1] - 1; t >= col_start[j]; --t) {
+      const int p = by_col[t], i = pair_i_[p], mi = Size(i);
+      const std::size_t mm = static_cast<std::size_t>(mi) * mj;
+      double* C = values_.data() + pair_offset_[p];  // right-hand side, solved in place
+      double* V = v_values_.data() + v_offset_[slot[i]];  // V'_ij
+      if (cont) {
+        if (i == j) {
+          for (int c = 0; c < mj; ++c)  // (Q/2 + M) + (Q/2 + M)^T
+            for (int r = c; r < mi; ++r) {
+              const double v = C[r + c * mi] + C[c + r * mi];
+              C[r + c * mi] = C[c + r * mi] = v;
+            }
+        } else {
+          for (std::size_t q = 0; q < mm; ++q) C[q] += V[q];
+        }
+      } else {
+        AddProduct(mi, mj, mi, 1.0, diag_A_.data() + diag_offset_[i], mi, false, V, mi, false,
+                   C, mi);
+        if (i == j)
+          for (int c = 0; c < mj; ++c)
+            for (int r = c + 1; r < mi; ++r) {
+              const double v = 0.5 * (C[r + c * mi] + C[c + r * mi]);
+              C[r + c * mi] = C[c + r * mi] = v;
+            }
+      }
+      SolveKernel(i, j, C, work.data());
+      if (cont) {
+        push(i, j, View{C, mi, false});
+      } else {
+        AddProduct(mi, mj, mj, 1.0, C, mi, false, Ajj, mj, true, V, mi);  // V_ij
+        push(i, j, View{V, mi, false});
+      }
+    }
+  }
+  for (int p = 0; p < np; ++p) {
+    const double* X = values_.data() + pair_offset_[p];
+    const std::size_t mm = static_cast<std::size_t>(Size(pair_i_[p])) * Size(pair_j_[p]);
+    for (std::size_t t = 0; t < mm; ++t)
+      if (!std::isfinite(X[t])) {
+        *error = "non-finite entries in block (" + std::to_string(pair_i_[p]) + ", " +
+                 std::to_string(pair_j_[p]) +
+                 ") of P (overflow: the equation is nearly singular)";
+        return false;
+      }
+  }
+  // 4. P in the original order: zeros, then the nonzero blocks and their mirror images.
+  P->setZero(n, n);
+  for (int p = 0; p < np; ++p) {
+    const int i = pair_i_[p], j = pair_j_[p], mi = Size(i), mj = Size(j);
+    const double* X = values_.data() + pair_offset_[p];
+    const int* ri = s_.permutation.data() + Start(i);
+    const int* cj = s_.permutation.data() + Start(j);
+    for (int c = 0; c < mj; ++c)
+      for (int r = 0; r < mi; ++r) {
+        const double v = X[r + c * mi];
+        (*P)(ri[r], cj[c]) = v;
+        (*P)(cj[c], ri[r]) = v;
+      }
+  }
+  return true;
+}
+
+// Continuous R = Q + G + G^T with G = A P; discrete R = Q + A V - P with V = P A^T. Both
+// G and A V are supported on the block pattern of P (the closure), which every product is
+// checked against, so the norm of R over the pattern is the norm of the whole residual.
+bool SparseBlockSolver::Residual(const Matrix& Q, const Nonzeros& q_nz, double* residual) {
+  const int n = s_.n;
+  if (n == 0) {
+    *residual = 0.0;
+    return true;
+  }
+  const bool cont = Continuous();
+  std::vector<int> slot(K_, -1), stamp(K_, -1);
+  std::vector<double> G(v_values_.size(), 0.0), H;  // one block per partners entry
+  if (!cont) H.assign(v_values_.size(), 0.0);
+  bool ok = true;
+  // Out += A_ik X for i in {k} + U(k), i <= limit (X: m_k x m_j, target entries in column j).
+  auto push = [&](int k, int j, const View& X, int limit, std::vector<double>* out) {
+    const int mk = Size(k), mj = Size(j);
+    if (k <= limit)
+      AddProduct(mk, mj, mk, 1.0, diag_A_.data() + diag_offset_[k], mk, false, X.data, X.ld,
+                 X.t, out->data() + v_offset_[slot[k]], mk);
+    for (int d = driven_start_[k]; d < driven_start_[k + 1]; ++d) {
+      const int i = driven_block_[d];
+      if (i > limit) break;
+      if (stamp[i] != j) {
+        ok = false;
+        return;
+      }
+      AddProduct(Size(i), mj, mk, 1.0, couple_A_.data() + couple_offset_[driven_entry_[d]],
+                 Size(i), false, X.data, X.ld, X.t, out->data() + v_offset_[slot[i]], Size(i));
+    }
+  };
+  for (int j = 0; j < K_ && ok; ++j) {
+    const int mj = Size(j);
+    for (int e = partner_start_[j]; e < partner_start_[j + 1]; ++e) {
+      slot[partner_block_[e]] = e;
+      stamp[partner_block_[e]] = j;
+    }
+    if (cont) {
+      for (int e = partner_start_[j]; e < partner_start_[j + 1] && ok; ++e) {
+        const int k = partner_block_[e];
+        push(k, j, PView(e, k), K_, &G);  // G_ij += A_ik P_kj
+      }
+      continue;
+    }
+    // V_kj = sum_{l in {j} + D(j)} P_kl A_jl^T.
+    for (int c = couple_start_[j] - 1; c < couple_start_[j + 1] && ok; ++c) {
+      const int l = c < couple_start_[j] ? j : couple_block_[c], ml = Size(l);
+      const double* Ajl = c < couple_start_[j] ? diag_A_.data() + diag_offset_[j]
+                                               : couple_A_.data() + couple_offset_[c];
+      for (int e2 = partner_start_[l]; e2 < partner_start_[l + 1]; ++e2) {
+        const int k = partner_block_[e2];
+        if (stamp[k] != j) {
+          ok = false;
+          break;
+        }
+        const View Pkl = PView(e2, k);
+        AddProduct(Size(k), mj, ml, 1.0, Pkl.data, Pkl.ld, Pkl.t, Ajl, mj, true,
+                   G.data() + v_offset_[slot[k]], Size(k));
+      }
+    }
+    for (int e = partner_start_[j]; e < partner_start_[j + 1] && ok; ++e) {
+      const int k = partner_block_[e];
+      push(k, j, View{G.data() + v_offset_[e], Size(k), false}, j, &H);  // (A V)_ij
+    }
+  }
+  if (!ok) return false;
+  double r2 = 0, p2 = 0;
+  for (int p = 0; p < num_pairs(); ++p) {
+    const int i = pair_i_[p], j = pair_j_[p], mi = Size(i), mj = Size(j);
+    const double w = i == j ? 1.0 : 2.0;  // the mirrored block counts too
+    const double* X = values_.data() + pair_offset_[p];
+    const double* Gij = G.data() + v_offset_[pair_entry_ij_[p]];
+    const double* Gji = G.data() + v_offset_[pair_entry_ji_[p]];
+    const double* Hij = cont ? nullptr : H.data() + v_offset_[pair_entry_ij_[p]];
+    double rs = 0, ps = 0;
+    for (int c = 0; c < mj; ++c)
+      for (int r = 0; r < mi; ++r) {
+        const double q = Q(s_.permutation[Start(i) + r], s_.permutation[Start(j) + c]);
+        const double x = X[r + c * mi];
+        const double v = cont ? q + Gij[r + c * mi] + Gji[c + r * mj] : q + Hij[r + c * mi] - x;
+        rs += v * v;
+        ps += x * x;
+      }
+    r2 += w * rs;
+    p2 += w * ps;
+  }
+  double a2 = 0, q2 = 0;
+  for (double v : a_nz_.val) a2 += v * v;
+  for (double v : q_nz.val) q2 += v * v;
+  const double na = std::sqrt(a2), np = std::sqrt(p2), nq = std::sqrt(q2), nr = std::sqrt(r2);
+  const double denom = cont ? 2.0 * na * np + nq : na * na * np + np + nq;
+  *residual = denom > 0 ? nr / denom : nr;
+  return true;
+}
+
+}  // namespace
+
+bool IsPositiveSemidefiniteByComponents(const Matrix& Q, double delta) {
+  Nonzeros z;
+  ScanNonzeros(Q, &z);  // one pass; the rest works on the nonzeros
+  return PsdByComponents(Q, z, delta);
+}
+
 LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
                                              const Matrix& Q, Matrix* P,
                                              const BlockTriangularOptions& options_in,
                                              const BlockStructure* structure) {
   const auto start = Clock::now();
   const BlockTriangularOptions options = Checked(options_in);
-  CheckInputs(A, Q);
+  // One scan of each input: the nonzeros give the finiteness and symmetry checks, the
+  // structure, the blocks and the PSD test (no other O(n^2) pass but writing P).
+  CheckSizes(A, Q);
+  Nonzeros a_nz, q_nz;
+  ScanNonzeros(A, &a_nz);
+  RequireFiniteNonzeros(a_nz, "A");
+  ScanNonzeros(Q, &q_nz);
+  RequireFiniteNonzeros(q_nz, "Q");
   const bool continuous = kind == EquationKind::kContinuous;
   LyapunovSummary sum;
   sum.kind = kind;
@@ -732,13 +1525,26 @@ LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
     sum.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     return sum;
   };
-  sum.symmetric_q = IsExactlySymmetric(Q);
+  sum.symmetric_q = IsSymmetricFromNonzeros(Q, q_nz);
   if (!sum.symmetric_q)
     return finish(SolveStatus::kNotApplicable,
                   "the block-triangular method needs a symmetric Q");
-  BlockCore core(kind, options, A);
+  const Pattern pattern = PatternFromNonzeros(a_nz);
+  BlockStructure own;
+  if (structure) {
+    const int n = static_cast<int>(A.rows());
+    if (structure->n != n || static_cast<int>(structure->permutation.size()) != n ||
+        static_cast<int>(structure->block_of_state.size()) != n ||
+        structure->block_start.empty() || structure->block_start.front() != 0 ||
+        structure->block_start.back() != n)
+      throw std::invalid_argument("block structure does not belong to A (size mismatch)");
+  } else {
+    own = StructureFromPattern(static_cast<int>(A.rows()), pattern);
+  }
+  const BlockStructure& bs = structure ? *structure : own;
+  SparseBlockSolver core(kind, a_nz, bs);
   std::string error;
-  if (!core.Analyze(structure, &error)) return finish(SolveStatus::kNumericalFailure, error);
+  if (!core.Analyze(&error)) return finish(SolveStatus::kNumericalFailure, error);
   sum.eigenvalues = core.eigenvalues();
   const Index n = A.rows();
   const auto& lambda = sum.eigenvalues;
@@ -796,17 +1602,14 @@ LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
     sum.warnings.push_back(
         std::string(continuous ? "F is not stable (max Re(l) = " : "A is not stable (max |l| = ") +
         Num(worst, 6) + "): P solves the equation but is not a steady-state covariance");
-  Matrix Pp;
-  if (!core.Solve(Mode::kFull, Q, &Pp, &error))
-    return finish(SolveStatus::kNumericalFailure, error);
-  Unpermute(core.structure(), Pp, P);
-  sum.relative_residual = options.compute_residual
-                              ? SparseResidual(kind, A, core.pattern(), Q, *P, nullptr)
-                              : std::numeric_limits<double>::quiet_NaN();
+  if (!core.Solve(Q, q_nz, P, &error)) return finish(SolveStatus::kNumericalFailure, error);
+  sum.relative_residual = std::numeric_limits<double>::quiet_NaN();
+  if (options.compute_residual && !core.Residual(Q, q_nz, &sum.relative_residual))
+    sum.relative_residual = SparseResidual(kind, A, pattern, Q, *P, nullptr);
   // Covariance: stable and Q PSD (a rounding-level shifted Cholesky, as the dense solver).
   bool q_psd = true;
   if (stable && n > 0) {
-    q_psd = IsPositiveSemidefiniteByComponents(Q);
+    q_psd = PsdByComponents(Q, q_nz, -1.0);
     if (!q_psd) sum.warnings.push_back("Q is not positive semidefinite: P is not a covariance");
   }
   sum.is_covariance = stable && q_psd;

@@ -17,10 +17,12 @@
 ///       l \ge j} A_{ik} P_{kl} A_{jl}^T\bigr)\f$ (a Stein–Sylvester equation),
 ///
 /// solved by block back-substitution from the last block up, each diagonal block in its own
-/// real Schur basis. Blocks of P with no forcing (zero Q coupling and no path from a forced
-/// block) are exactly zero and never formed. Independent blocks are solved in parallel (TBB);
-/// the result does not depend on the number of threads (every block is summed in a fixed
-/// order). Math and the rules below: docs/block-triangular.md.
+/// real Schur basis (scalar pairs in closed form). Blocks of P with no forcing (zero Q
+/// coupling and no path from a forced block) are exactly zero and cost nothing: the full solve
+/// reads each dense input once for its nonzeros and then visits only the structurally nonzero
+/// block pairs (serially). PartialSteadyState solves independent blocks in parallel (TBB); no
+/// result depends on the number of threads (every block is summed in a fixed order). Math and
+/// the rules below: docs/block-triangular.md.
 
 #include <string>
 #include <vector>
@@ -37,9 +39,13 @@ struct BlockTriangularOptions {
   /// Relative tolerance of the uniqueness / stability test of a pair of diagonal blocks, as in
   /// LyapunovOptions::singularity_tolerance; 0 means the default 64 n eps.
   double singularity_tolerance = 0.0;
-  /// Worker threads: 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k.
+  /// Worker threads of PartialSteadyState: 0 = TBB's default (all cores), 1 = serial,
+  /// k > 1 = at most k. SolveLyapunovBlockTriangular runs serially in this version and only
+  /// validates this field (docs/block-triangular.md).
   int num_threads = 0;
-  /// Compute LyapunovSummary::relative_residual (exploits the sparsity of A: about
+  /// Compute LyapunovSummary::relative_residual. The full solve forms it from the nonzero
+  /// blocks of P (fresh products, every one checked to fall inside the block pattern, so it
+  /// is the whole residual); the partial steady state exploits the sparsity of A (about
   /// 2 nnz(A) n flops). Off: the residual is reported as NaN.
   bool compute_residual = true;
 
@@ -77,7 +83,7 @@ bool BlockEigenvalues(const Matrix& A, const BlockStructure& structure, ComplexV
 
 /// PSD test of a symmetric Q that exploits its sparsity: Q + delta I is positive definite iff
 /// every principal block of a connected component of Q's graph is, so each component gets its
-/// own (shifted) Cholesky factorization (a diagonal Q costs O(n^2) for the scan).
+/// own (shifted) Cholesky factorization (a diagonal Q costs one O(n^2) scan for its nonzeros).
 /// delta < 0 means the solvers' rounding-level default 64 n eps ||Q||_1.
 bool IsPositiveSemidefiniteByComponents(const Matrix& Q, double delta = -1.0);
 
