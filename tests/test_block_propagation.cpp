@@ -412,6 +412,7 @@ TEST(DiagonalTailKernel, ParallelBitwiseEqualAndReadsOnlyTheUpperTriangle) {
     for (Eigen::Index i = j + 1; i < n; ++i) garbage(i, j) = std::nan("");
   Matrix P1 = garbage, P2 = garbage;
   BlockPropagatorOptions options;
+  options.diagonal_tail_parallel_min_dim = 300;  // TBB at this size
   {
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),

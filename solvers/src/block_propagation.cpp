@@ -323,7 +323,7 @@ bool BlockPropagator::TailRows(Eigen::Index task, const Matrix& P, Matrix* next)
 
 bool BlockPropagator::TailStep(const Matrix& P, Matrix* next) {
   const auto tasks = static_cast<Eigen::Index>(panel_ok_.size());
-  if (options_.parallel && n_ >= options_.parallel_min_dim) {
+  if (options_.parallel && n_ >= options_.diagonal_tail_parallel_min_dim) {
     // Each task is a fixed set of rows: the result does not depend on the thread count.
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, tasks, 1),
                       [&](const tbb::blocked_range<Eigen::Index>& r) {

@@ -31,9 +31,14 @@ constexpr std::uint64_t kSign = 0x8000000000000000ULL;          // iff the expon
     U bad = U{};                                                                                 \
     for (Eigen::Index r = r0; r < r1; ++r) {                                                     \
       const V p = *reinterpret_cast<const V*>(a.P + r * n + i0);                                 \
+      /* The next vector's piece of this column: the sweeps go across pages (stride n), which */ \
+      /* the hardware prefetchers do not follow; one prefetch per column keeps misses in flight */ \
+      __builtin_prefetch(a.P + r * n + i0 + 2 * (LANES), 0, 3);                                  \
+      __builtin_prefetch(a.P + (r + 16) * n + i0, 0, 3);                                         \
       const double* f = a.phi_h + r * h + g0;                                                    \
       for (int k = 0; k < KB; ++k) acc[k] += p * f[k];                                           \
       if constexpr (kFused) {                                                                    \
+        __builtin_prefetch(a.next + r * n + i0 + 2 * (LANES), 1, 3);                             \
         const V o = (di * a.d[r]) * p; /* d_i d_r first: the same product for (r, i) */          \
         *reinterpret_cast<V*>(a.next + r * n + i0) = o;                                          \
         bad |= ((U)o & kExponent) + kExponentUnit;                                               \

@@ -41,6 +41,9 @@ struct BlockPropagatorOptions {
   /// "head" rows is diagonal (sensor states with scalar dynamics) and |H| <= n / 4; see the class
   /// comment. Off: the general block kernel always runs (same result to rounding).
   bool diagonal_tail = true;
+  /// The head/diagonal-tail kernel uses TBB when n >= this (and `parallel`): below it one core
+  /// streams P faster than two share it (609 states: 0.28 ms serial, 0.34 ms on two threads).
+  Eigen::Index diagonal_tail_parallel_min_dim = 1000;
 };
 
 /// A prepared propagator for one constant (Phi, Qd): workspace allocated once, then any number
