@@ -15,6 +15,15 @@ inline std::atomic<bool> g_counting{false};
 inline void CountAllocation() {
   if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
 }
+/// Heap allocations made (by any thread) while f() runs.
+template <class F>
+long AllocationsDuring(F&& f) {
+  g_allocations = 0;
+  g_counting = true;
+  f();
+  g_counting = false;
+  return g_allocations.load();
+}
 }  // namespace covprop::test
 
 #if defined(__SANITIZE_ADDRESS__)

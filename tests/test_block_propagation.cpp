@@ -22,8 +22,7 @@
 
 #include "allocation_counter.hpp"
 
-using covprop::test::g_allocations;
-using covprop::test::g_counting;
+using covprop::test::AllocationsDuring;
 
 namespace covprop {
 namespace {
@@ -193,34 +192,19 @@ TEST(BlockPropagation, StepsAllocateNothing) {
   Matrix P = test::RandomPsd(n, n, 8);
   const Matrix P0 = P;
   prop.Propagate(&P, 1);  // warm-up (nothing should be lazily allocated, but be fair)
-  g_allocations = 0;
-  g_counting = true;
-  const PropagationSummary s = prop.Propagate(&P, 50);
-  g_counting = false;
+  PropagationSummary s;
   // The summary's strings/vectors are built around the loop; the loop itself must not
   // allocate: compare with a zero-step call, which does everything but the loop.
-  const long with_loop = g_allocations.load();
-  g_allocations = 0;
-  g_counting = true;
-  prop.Propagate(&P, 0);
-  g_counting = false;
-  const long without_loop = g_allocations.load();
+  const long with_loop = AllocationsDuring([&] { s = prop.Propagate(&P, 50); });
+  const long without_loop = AllocationsDuring([&] { prop.Propagate(&P, 0); });
   EXPECT_EQ(with_loop, without_loop);
   EXPECT_EQ(s.status, PropagationStatus::kSuccess);
 
   // Block-sparse P: after the first call (pattern closure), steps allocate nothing either.
   BlockSparseMatrix Pb = BlockSparseMatrix::FromDense(P0, part, Storage::kSymmetricUpper);
   prop.Propagate(&Pb, 1);
-  g_allocations = 0;
-  g_counting = true;
-  prop.Propagate(&Pb, 30);
-  g_counting = false;
-  const long sparse_loop = g_allocations.load();
-  g_allocations = 0;
-  g_counting = true;
-  prop.Propagate(&Pb, 0);
-  g_counting = false;
-  EXPECT_EQ(sparse_loop, g_allocations.load());
+  EXPECT_EQ(AllocationsDuring([&] { prop.Propagate(&Pb, 30); }),
+            AllocationsDuring([&] { prop.Propagate(&Pb, 0); }));
 }
 
 TEST(BlockPropagation, BlockSparsePKeepsStructuralZeros) {

@@ -16,8 +16,7 @@
 
 extern "C" void openblas_set_num_threads(int);  // the project links OpenBLAS (BLA_VENDOR)
 
-using covprop::test::g_allocations;
-using covprop::test::g_counting;
+using covprop::test::AllocationsDuring;
 
 namespace covprop {
 namespace {
@@ -93,16 +92,11 @@ TEST(SquareRoot, StepsAllocateNothingOnceTheFactorIsSquare) {
     prop.Propagate(&S, 2);
     ASSERT_EQ(S.cols(), n);
     const Matrix S0 = S;
-    g_allocations = 0;
-    g_counting = true;
-    const PropagationSummary s = prop.Propagate(&S, 20);
-    g_counting = false;
-    const long with_loop = g_allocations.load();
-    g_allocations = 0;
-    g_counting = true;
-    prop.Propagate(&S, 0);  // everything but the loop (summary strings, checks)
-    g_counting = false;
-    EXPECT_EQ(with_loop, g_allocations.load()) << n;
+    PropagationSummary s;
+    const long with_loop = AllocationsDuring([&] { s = prop.Propagate(&S, 20); });
+    // A zero-step call does everything but the loop (summary strings, checks).
+    const long without_loop = AllocationsDuring([&] { prop.Propagate(&S, 0); });
+    EXPECT_EQ(with_loop, without_loop) << n;
     ASSERT_EQ(s.status, PropagationStatus::kSuccess);
     const Matrix ref = Standard(Phi, Qd, S0 * S0.transpose(), 20);
     EXPECT_LE((S * S.transpose() - ref).norm() / ref.norm(), 1e-13) << n;

@@ -89,22 +89,14 @@ constexpr std::uint64_t kSign = 0x8000000000000000ULL;          // iff the expon
   ATTR bool NAME(const TailKernelArgs& a, Eigen::Index i0, Eigen::Index i1, Eigen::Index r0,      \
                  Eigen::Index r1) {                                                              \
     std::uint64_t bad = 0;                                                                       \
-    Eigen::Index i = i0;                                                                         \
-    for (; i + (LANES) <= i1; i += (LANES)) {                                                    \
-      Eigen::Index g0 = 0;                                                                       \
-      do {                                                                                       \
+    for (Eigen::Index i = i0; i < i1;) {                                                         \
+      const bool whole = i + (LANES) <= i1; /* a whole vector of rows, else one row */           \
+      for (Eigen::Index g0 = 0; g0 == 0 || g0 < a.h; g0 += KBMAX) {                              \
         const int kb = static_cast<int>(std::min<Eigen::Index>(KBMAX, a.h - g0));                \
-        bad |= NAME##Dispatch(a, i, g0, kb, g0 == 0, r0, r1);                                          \
-        g0 += KBMAX;                                                                             \
-      } while (g0 < a.h);                                                                        \
-    }                                                                                            \
-    for (; i < i1; ++i) {                                                                        \
-      Eigen::Index g0 = 0;                                                                       \
-      do {                                                                                       \
-        const int kb = static_cast<int>(std::min<Eigen::Index>(KBMAX, a.h - g0));                \
-        bad |= NAME##Row(a, i, g0, kb, g0 == 0, r0, r1);                                          \
-        g0 += KBMAX;                                                                             \
-      } while (g0 < a.h);                                                                        \
+        bad |= whole ? NAME##Dispatch(a, i, g0, kb, g0 == 0, r0, r1)                             \
+                     : NAME##Row(a, i, g0, kb, g0 == 0, r0, r1);                                 \
+      }                                                                                          \
+      i += whole ? (LANES) : 1;                                                                  \
     }                                                                                            \
     return bad == 0;                                                                             \
   }
