@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <chrono>
 #include <cstdint>
@@ -301,6 +302,13 @@ bool BlockPropagator::TailRows(Eigen::Index task, const Matrix& P, Matrix* next)
   for (Eigen::Index r0 = 0; r0 < n; r0 += kColumnBlock)
     ok = tail_rows_(args, i0, i1, r0, std::min(n, r0 + kColumnBlock)) && ok;
   double* out = next->data();
+  // Non-finite check by the exponent bits (all ones: adding one exponent unit carries into the
+  // sign bit), accumulated without branches.
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL, kUnit = 0x0010000000000000ULL;
+  std::uint64_t bad = 0;
+  const double* tt = t_.data();
+  const double* qh = qd_head_.data();
+  const Eigen::Index* head = head_.data();
   for (Eigen::Index i = i0; i < i1; ++i) {
     if (head_of_[static_cast<size_t>(i)] >= 0) continue;  // head rows: after all tasks
     // Qd_SS row i (= column i of the symmetric CSC).
@@ -308,17 +316,17 @@ bool BlockPropagator::TailRows(Eigen::Index task, const Matrix& P, Matrix* next)
          q < qs_start_[static_cast<size_t>(i) + 1]; ++q) {
       double& v = out[qs_row_[static_cast<size_t>(q)] * n + i];
       v += qs_val_[static_cast<size_t>(q)];
-      ok = ok && std::isfinite(v);
+      bad |= (std::bit_cast<std::uint64_t>(v) & kExponent) + kUnit;
     }
     // P+_{i,H_k} = P+_{H_k,i} = T_{k i} d_i + Qd_{H_k i} (its mirror is written after all tasks).
     const double di = tail_d_(i);
     for (Eigen::Index k = 0; k < h; ++k) {
-      const double v = t_(i, k) * di + qd_head_(k, i);
-      out[head_[static_cast<size_t>(k)] * n + i] = v;
-      ok = ok && std::isfinite(v);
+      const double v = tt[k * n + i] * di + qh[i * h + k];
+      out[head[k] * n + i] = v;
+      bad |= (std::bit_cast<std::uint64_t>(v) & kExponent) + kUnit;
     }
   }
-  return ok;
+  return ok && (bad >> 63) == 0;
 }
 
 bool BlockPropagator::TailStep(const Matrix& P, Matrix* next) {
@@ -527,8 +535,14 @@ namespace {
 /// Copies the strict upper triangle into the lower one (exact symmetry).
 void MirrorUpper(Matrix* P) {
   const Eigen::Index n = P->rows();
-  for (Eigen::Index j = 0; j < n; ++j)
-    for (Eigen::Index i = j + 1; i < n; ++i) (*P)(i, j) = (*P)(j, i);
+  double* d = P->data();
+  constexpr Eigen::Index kTile = 64;  // a tile and its mirror (2 x 32 KiB) stay in L1/L2
+  for (Eigen::Index jb = 0; jb < n; jb += kTile)
+    for (Eigen::Index ib = jb; ib < n; ib += kTile) {
+      const Eigen::Index je = std::min(n, jb + kTile), ie = std::min(n, ib + kTile);
+      for (Eigen::Index j = jb; j < je; ++j)
+        for (Eigen::Index i = std::max(ib, j + 1); i < ie; ++i) d[j * n + i] = d[i * n + j];
+    }
 }
 
 }  // namespace
@@ -540,11 +554,14 @@ PropagationSummary BlockPropagator::Run(Matrix* P, long long steps) {
   const auto start = std::chrono::steady_clock::now();
   // The block kernel reads upper blocks, and the full square of diagonal blocks: mirror those.
   // The head/diagonal-tail kernel reads whole columns: mirror everything.
-  if (tail_kernel_ && !use_mask_) MirrorUpper(P);
-  for (Eigen::Index b = 0; b < part_.num_blocks(); ++b) {
-    const Eigen::Index o = part_.offset(b), s = part_.size(b);
-    for (Eigen::Index c = 0; c < s; ++c)
-      for (Eigen::Index r = c + 1; r < s; ++r) (*P)(o + r, o + c) = (*P)(o + c, o + r);
+  if (tail_kernel_ && !use_mask_) {
+    MirrorUpper(P);
+  } else {
+    for (Eigen::Index b = 0; b < part_.num_blocks(); ++b) {
+      const Eigen::Index o = part_.offset(b), s = part_.size(b);
+      for (Eigen::Index c = 0; c < s; ++c)
+        for (Eigen::Index r = c + 1; r < s; ++r) (*P)(o + r, o + c) = (*P)(o + c, o + r);
+    }
   }
   long long done = 0;
   for (; done < steps; ++done) {
