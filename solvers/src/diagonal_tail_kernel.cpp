@@ -15,11 +15,17 @@ constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
 constexpr std::uint64_t kExponentUnit = 0x0010000000000000ULL;  // carries into the sign bit
 constexpr std::uint64_t kSign = 0x8000000000000000ULL;          // iff the exponent is all ones
 
+// AddressSanitizer's use-after-return mode moves locals to a "fake stack" aligned to 32 bytes,
+// while the compiler spills the accumulator array with 64-byte aligned AVX-512 stores: a fault
+// in sanitizer builds only. The vector kernel (plain loads and stores of its arguments' arrays,
+// checked by the callers' tests) is therefore not instrumented.
+#define COVPROP_NO_FAKE_STACK __attribute__((no_sanitize_address))
+
 // Vector path: rows [i0, i0 + LANES), head rows [g0, g0 + KB); with kFused also the elementwise
 // part next(i, r) = (d_i d_r) P(i, r). Returns the sign bit set when a written value is not finite.
 #define COVPROP_TAIL_KERNEL(NAME, ATTR, LANES, KBMAX)                                            \
   template <int KB, bool kFused>                                                                 \
-  ATTR std::uint64_t NAME##Vector(const TailKernelArgs& a, Eigen::Index i0, Eigen::Index g0,     \
+  ATTR COVPROP_NO_FAKE_STACK std::uint64_t NAME##Vector(const TailKernelArgs& a, Eigen::Index i0, Eigen::Index g0,     \
                                   Eigen::Index r0, Eigen::Index r1) {                            \
     typedef double V __attribute__((vector_size((LANES) * 8), aligned(8), may_alias));           \
     typedef std::uint64_t U __attribute__((vector_size((LANES) * 8), aligned(8), may_alias));    \
@@ -116,6 +122,7 @@ COVPROP_TAIL_KERNEL(BaselineRows, , 2, 8)
 
 #undef COVPROP_TAIL_CASE
 #undef COVPROP_TAIL_KERNEL
+#undef COVPROP_NO_FAKE_STACK
 
 struct Choice {
   TailRowsKernel kernel;
