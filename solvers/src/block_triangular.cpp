@@ -99,6 +99,20 @@ inline bool AnyNonzero16(const double* x) {
 #endif
 }
 
+// Calls f(r, value) for every nonzero of the column col[0 .. rows), in order; runs of 16 zeros
+// are skipped with one AnyNonzero16 test.
+template <class F>
+inline void ForEachNonzero(const double* col, Index rows, F&& f) {
+  Index r = 0;
+  for (; r + 16 <= rows; r += 16) {
+    if (!AnyNonzero16(col + r)) continue;
+    for (int t = 0; t < 16; ++t)
+      if (col[r + t] != 0.0) f(r + t, col[r + t]);
+  }
+  for (; r < rows; ++r)
+    if (col[r] != 0.0) f(r, col[r]);
+}
+
 // One pass, 16 entries at a time (AnyNonzero16).
 Pattern PatternOf(const Matrix& A) {
   const Index n = A.rows();
@@ -106,15 +120,8 @@ Pattern PatternOf(const Matrix& A) {
   p.col_start.assign(n + 1, 0);
   p.row.reserve(static_cast<std::size_t>(4 * n));
   for (Index c = 0; c < n; ++c) {
-    const double* col = A.data() + c * n;
-    Index r = 0;
-    for (; r + 16 <= n; r += 16) {
-      if (!AnyNonzero16(col + r)) continue;
-      for (int t = 0; t < 16; ++t)
-        if (col[r + t] != 0.0) p.row.push_back(static_cast<int>(r + t));
-    }
-    for (; r < n; ++r)
-      if (col[r] != 0.0) p.row.push_back(static_cast<int>(r));
+    ForEachNonzero(A.data() + c * n, n,
+                   [&](Index r, double) { p.row.push_back(static_cast<int>(r)); });
     p.col_start[c + 1] = static_cast<int>(p.row.size());
   }
   return p;
@@ -700,21 +707,10 @@ void ScanNonzeros(const Matrix& M, Nonzeros* z) {
   z->row.clear();
   z->val.clear();
   for (Index c = 0; c < cols; ++c) {
-    const double* col = M.data() + c * rows;
-    Index r = 0;
-    for (; r + 16 <= rows; r += 16) {
-      if (!AnyNonzero16(col + r)) continue;
-      for (int t = 0; t < 16; ++t)
-        if (col[r + t] != 0.0) {
-          z->row.push_back(static_cast<int>(r + t));
-          z->val.push_back(col[r + t]);
-        }
-    }
-    for (; r < rows; ++r)
-      if (col[r] != 0.0) {
-        z->row.push_back(static_cast<int>(r));
-        z->val.push_back(col[r]);
-      }
+    ForEachNonzero(M.data() + c * rows, rows, [&](Index r, double v) {
+      z->row.push_back(static_cast<int>(r));
+      z->val.push_back(v);
+    });
     z->col_start[c + 1] = static_cast<int>(z->row.size());
   }
 }
