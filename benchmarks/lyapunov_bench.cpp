@@ -4,9 +4,15 @@
 ///
 /// Cases (milliseconds; real_time is wall clock, cpu_time the whole process's CPU time; n = 50
 /// ... 1000 by default, 2000 too with --max-n=2000; capped by --max-n=N or COVPROP_BENCH_MAX_N):
-///   covprop/<kind>/<method>/equal/n:N     refinement_steps = 0, estimate_condition = 0: the same
-///                                         work as SB03MD with JOB='X' (solution only)
-///   covprop/<kind>/<method>/defaults/n:N  the library's default options (what `covprop lyap` does)
+///   covprop/<kind>/<method>/equal/n:N     refinement_steps = 0, estimate_condition = 0,
+///                                         compute_residual = false: the same work as SB03MD
+///                                         with JOB='X' (solution only), and the same memory
+///                                         conditions: SB03MD's workspace is allocated once
+///                                         outside the timed loop, so one LyapunovSolver (which
+///                                         owns its workspace) does compute() + solve() each
+///                                         iteration
+///   covprop/<kind>/<method>/defaults/n:N  the library's default options (what `covprop lyap` does),
+///                                         one-shot SolveLyapunov per iteration (fresh memory)
 ///   covprop_phase/<kind>/compute|solve    LyapunovSolver::compute (Schur, analysis) and solve
 ///                                         (given the factorization), bartels-stewart, equal work
 ///   covprop_phase/<kind>/bartels-stewart/triangular
@@ -22,6 +28,7 @@
 /// Ratios against SB03MD are formed from one run's JSON by scripts/bench.
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -62,9 +69,11 @@ LyapunovOptions MakeOptions(LyapunovMethod method, bool equal_work) {
   LyapunovOptions options;
   options.method = method;
   if (equal_work) {
-    // SB03MD with JOB='X' neither refines nor estimates a condition number.
+    // SB03MD with JOB='X' neither refines, nor estimates a condition number, nor computes a
+    // residual (the benchmark recomputes the residual of every solution outside the timing).
     options.refinement_steps = 0;
     options.estimate_condition = 0;
+    options.compute_residual = false;
   }
   return options;
 }
@@ -75,7 +84,9 @@ void ReportSolution(benchmark::State& state, EquationKind kind, const Problem& p
   const double residual = ContractResidual(kind, problem.A, problem.Q, P);
   const Matrix& reference = ReferenceSolution(kind, problem.n);
   state.counters["relative_residual"] = residual;
-  state.counters["reported_residual"] = summary.relative_residual;
+  // NaN when the library was asked not to compute it (equal work); JSON has no NaN.
+  if (std::isfinite(summary.relative_residual))
+    state.counters["reported_residual"] = summary.relative_residual;
   state.counters["iterations"] = summary.iterations;
   state.counters["refinement_steps"] = summary.refinement_steps;
   state.counters["library_seconds"] = summary.seconds;
@@ -94,8 +105,14 @@ void RunCovprop(benchmark::State& state, EquationKind kind, MethodCase method, b
   Matrix L;
   LyapunovSummary summary;
   try {
+    LyapunovSolver reused(kind, options);  // equal work: workspace kept, as SB03MD's
     for (auto _ : state) {
-      if (method.factor) {
+      if (equal_work && !method.factor) {
+        reused.compute(problem.A);
+        reused.solve(problem.Q, &P);
+        summary = reused.summary();
+        benchmark::DoNotOptimize(P.data());
+      } else if (method.factor) {
         // The whole factor pipeline, Schur form included, as SB03MD does it.
         LyapunovSolver solver(kind, options);
         solver.compute(problem.A);

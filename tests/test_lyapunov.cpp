@@ -561,6 +561,113 @@ TEST(LyapunovSolverReuse, OneFactorizationManyRightHandSides) {
   }
 }
 
+// A solver reused for problems of one size keeps its workspace; P may be the Q it replaces.
+TEST(LyapunovSolverReuse, SolutionMayOverwriteQ) {
+  for (EquationKind kind : {kC, kD})
+    for (int n : {1, 7, 150}) {
+      const Matrix A = kind == kC ? test::RandomStableContinuous(n, 31)
+                                  : test::RandomStableDiscrete(n, 31, 0.8);
+      const Matrix Q = test::RandomPsd(n, n, 32);
+      LyapunovSolver solver(kind, With(LyapunovMethod::kBartelsStewart));
+      solver.compute(A);
+      Matrix P;
+      ASSERT_EQ(solver.solve(Q, &P), SolveStatus::kSuccess);
+      Matrix QP = Q;
+      ASSERT_EQ(solver.solve(QP, &QP), SolveStatus::kSuccess);
+      EXPECT_LE((QP - P).norm(), 1e-15 * P.norm()) << n;
+      EXPECT_LE(RelativeResidual(kind, A, Q, QP), 1e-13) << n;
+    }
+  // Upper-triangular and diagonal A skip the Schur form: the in-place paths of those too.
+  for (EquationKind kind : {kC, kD}) {
+    Matrix T = test::RandomStableDiscrete(6, 5, 0.5).triangularView<Eigen::Upper>();
+    if (kind == kC) T.diagonal().array() -= 1.0;
+    const Matrix D = Matrix(T.diagonal().asDiagonal());
+    for (const Matrix& A : {T, D}) {
+      const Matrix Q = test::RandomPsd(6, 6, 9);
+      Matrix QP = Q;
+      LyapunovSolver solver(kind, With(LyapunovMethod::kBartelsStewart));
+      solver.compute(A);
+      ASSERT_EQ(solver.solve(QP, &QP), SolveStatus::kSuccess);
+      EXPECT_LE(RelativeResidual(kind, A, Q, QP), 1e-14);
+      const Matrix Pk = KroneckerSolve(kind, A, Q);
+      EXPECT_LE((QP - Pk).norm(), 1e-12 * Pk.norm());
+    }
+  }
+}
+
+TEST(LyapunovOptionsEffect, ResidualCanBeSkipped) {
+  const int n = 60;
+  const Matrix A = test::RandomStableContinuous(n, 12);
+  const Matrix Q = test::RandomPsd(n, 3, 13);
+  LyapunovOptions with = With(LyapunovMethod::kBartelsStewart), without = with;
+  without.compute_residual = false;
+  Matrix P1, P2;
+  const LyapunovSummary s1 = SolveLyapunov(kC, A, Q, &P1, with);
+  const LyapunovSummary s2 = SolveLyapunov(kC, A, Q, &P2, without);
+  ASSERT_EQ(s1.status, SolveStatus::kSuccess);
+  ASSERT_EQ(s2.status, SolveStatus::kSuccess);
+  EXPECT_LE(s1.relative_residual, 1e-14);
+  EXPECT_TRUE(std::isnan(s2.relative_residual));
+  EXPECT_EQ(P1, P2);  // the residual only reads P
+  EXPECT_TRUE(s2.is_covariance);
+}
+
+// The residual of a P that is not the solution, against R formed naively: the symmetric fast
+// path (no R formed; discrete products by panels, several panels and a partial one at n = 300)
+// and the general path (non-symmetric P) give the same number.
+TEST(LyapunovResidual, MatchesNaiveFormulaOnWrongSolutions) {
+  for (EquationKind kind : {kC, kD})
+    for (int n : {1, 5, 300}) {
+      const Matrix A = test::RandomNormal(n, n, 40);
+      const Matrix Q = test::RandomPsd(n, n, 41);
+      const Matrix G = test::RandomNormal(n, n, 42);
+      const Matrix Psym = G + G.transpose();
+      for (const Matrix& P : {Psym, G}) {
+        const Matrix R = kind == kC ? Matrix(A * P + P * A.transpose() + Q)
+                                    : Matrix(A * P * A.transpose() - P + Q);
+        const double denom = kind == kC ? 2 * A.norm() * P.norm() + Q.norm()
+                                        : A.norm() * A.norm() * P.norm() + P.norm() + Q.norm();
+        const double naive = R.norm() / denom;
+        ASSERT_GT(naive, 1e-3);
+        EXPECT_NEAR(RelativeResidual(kind, A, Q, P), naive, 1e-12 * naive) << n;
+      }
+    }
+}
+
+// The PSD test behind is_covariance: one connected Q, and a Q that is block diagonal after a
+// permutation (interleaved components) with one indefinite component.
+TEST(LyapunovRandomGeneral, PsdTestByConnectedComponents) {
+  const int n = 30;
+  const Matrix A = test::RandomStableContinuous(n, 50);
+  Matrix P;
+  {
+    const Matrix Q = test::RandomPsd(n, 2, 51);  // connected, rank 2: PSD, singular
+    const LyapunovSummary s = SolveLyapunov(kC, A, Q, &P, With(LyapunovMethod::kBartelsStewart));
+    EXPECT_TRUE(s.is_covariance);
+  }
+  // Components {even states} and {odd states}; the odd one is indefinite only by a small
+  // negative eigenvalue, invisible in the diagonal.
+  Matrix Qe = test::RandomPsd(n / 2, n / 2, 52), Qo = test::RandomPsd(n / 2, n / 2, 53);
+  Eigen::SelfAdjointEigenSolver<Matrix> es(Qo);
+  Vector d = es.eigenvalues();
+  d(0) = -1e-3 * d.maxCoeff();
+  const Matrix Qo_bad = es.eigenvectors() * d.asDiagonal() * es.eigenvectors().transpose();
+  ASSERT_GT(Qo_bad.diagonal().minCoeff(), 0.0);
+  for (bool bad : {false, true}) {
+    Matrix Q = Matrix::Zero(n, n);
+    const Matrix& Qodd = bad ? Qo_bad : Qo;
+    for (int j = 0; j < n / 2; ++j)
+      for (int i = 0; i < n / 2; ++i) {
+        Q(2 * i, 2 * j) = Qe(i, j);
+        Q(2 * i + 1, 2 * j + 1) = Qodd(i, j);
+      }
+    Q = (0.5 * (Q + Q.transpose())).eval();
+    const LyapunovSummary s = SolveLyapunov(kC, A, Q, &P, With(LyapunovMethod::kBartelsStewart));
+    ASSERT_EQ(s.status, SolveStatus::kSuccess);
+    EXPECT_EQ(s.is_covariance, !bad);
+  }
+}
+
 // ---- iteration caps and applicability ------------------------------------------------------
 
 TEST(LyapunovIterative, CapsAreRespected) {

@@ -2,6 +2,7 @@
 // sizes straddling the recursion's base size, symmetric and general right-hand sides.
 #include <gtest/gtest.h>
 
+#include "covprop/solvers/internal/bartels_stewart.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/internal/triangular.hpp"
 #include "test_support.hpp"
@@ -146,6 +147,36 @@ TEST(Triangular, EmptyIsFine) {
   SolveLyapunovTriangular(T, C, true);
   SolveSteinTriangular(T, C, false);
   EXPECT_EQ(C.size(), 0);
+}
+
+// The whole Bartels-Stewart step (transformation, quasi-triangular solve, back-transformation)
+// with a caller workspace and with P overwriting Q: the same P as out of place, small residual.
+TEST(BartelsStewart, WorkspaceAndInPlaceGiveTheSameSolution) {
+  for (bool continuous : {true, false})
+    for (int n : {3, 40, 300}) {
+      const Matrix A = continuous ? test::RandomStableContinuous(n, 60)
+                                  : test::RandomStableDiscrete(n, 60, 0.8);
+      RealSchurForm s;
+      std::string error;
+      ASSERT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+      const Matrix Q = test::RandomPsd(n, n, 61);
+      for (bool symmetric : {true, false}) {
+        const Matrix Qs = symmetric ? Q : Matrix(Q + test::RandomNormal(n, n, 62));
+        Matrix P, work, QP = Qs;
+        BartelsStewartSolve(continuous, s.T, &s.U, Qs, symmetric, &P);
+        BartelsStewartSolve(continuous, s.T, &s.U, QP, symmetric, &QP, &work);
+        EXPECT_EQ(P, QP) << n;
+        const Matrix R = continuous ? Matrix(A * P + P * A.transpose() + Qs)
+                                    : Matrix(A * P * A.transpose() - P + Qs);
+        EXPECT_LE(R.norm(), 1e-12 * (A.norm() * A.norm() * P.norm() + Qs.norm())) << n;
+        if (symmetric) EXPECT_EQ(P, P.transpose());
+      }
+      // U = I (T given): in place too.
+      Matrix P, TP = Q;
+      BartelsStewartSolve(continuous, s.T, nullptr, Q, true, &P);
+      BartelsStewartSolve(continuous, s.T, nullptr, TP, true, &TP);
+      EXPECT_EQ(P, TP);
+    }
 }
 
 }  // namespace

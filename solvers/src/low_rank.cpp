@@ -13,13 +13,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
-
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 
+#include "covprop/solvers/internal/huge_pages.hpp"
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
 
 extern "C" {
@@ -120,20 +117,8 @@ bool IsSymmetric(const SparseMatrix& M, double tol) {
   return MaxAbs(D) <= tol * MaxAbs(M);
 }
 
-/// Asks for transparent huge pages on a large, not yet touched buffer (Linux, THP in `madvise`
-/// mode). Why: first-touch page faults on the n x r dense blocks cost up to a fifth of the run
-/// time on a virtualized 4 KiB-page machine (perf, rail 79841); a hint, so failure is ignored.
 void AdviseHugePages(double* data, Eigen::Index count) {
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
-  const std::uintptr_t begin = reinterpret_cast<std::uintptr_t>(data);
-  const std::uintptr_t end = begin + static_cast<std::uintptr_t>(count) * sizeof(double);
-  const std::uintptr_t a = (begin + kHuge - 1) & ~(kHuge - 1), e = end & ~(kHuge - 1);
-  if (e >= a + 4 * kHuge) (void)madvise(reinterpret_cast<void*>(a), e - a, MADV_HUGEPAGE);
-#else
-  (void)data;
-  (void)count;
-#endif
+  internal::AdviseHugePages(data, static_cast<std::size_t>(count) * sizeof(double));
 }
 
 /// The ADI factor Z stored in chunks of `chunk` columns (a multiple of 2m, about 128): an ADI

@@ -9,8 +9,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "covprop/core/extended_precision.hpp"
 #include "covprop/core/validation.hpp"
@@ -18,9 +20,16 @@
 #include "covprop/solvers/internal/bartels_stewart.hpp"
 #include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/hammarling.hpp"
+#include "covprop/solvers/internal/huge_pages.hpp"
 #include "covprop/solvers/internal/iterative.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/internal/symmetric_products.hpp"
+
+extern "C" {
+// LAPACK: Cholesky factorization.
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info,
+             std::size_t uplo_len);
+}
 
 namespace covprop {
 
@@ -167,12 +176,76 @@ std::string LyapunovSummary::FullReport() const {
 
 // ---- residual ------------------------------------------------------------------------------
 
+namespace {
+
+// Frobenius norm of R = Q + W + W^T (continuous, W = A P) or R = Q + S - P (discrete,
+// S = W A^T), for exactly symmetric Q and P, without forming R: R is symmetric, so the upper
+// triangle counts twice off the diagonal. The discrete S is formed by column panels on and
+// above the diagonal (one dgemm each, ~60% of the full product) in a small panel buffer.
+double SymmetricResidualNorm(bool continuous, const Matrix& A, const Matrix& Q, const Matrix& P,
+                             Matrix* work) {
+  const Index n = A.rows();
+  internal::ResizeUninitialized(work, n, n);
+  work->noalias() = A * P;
+  const Matrix& W = *work;
+  double off = 0.0, diag = 0.0;
+  if (continuous) {
+    constexpr Index kTile = 64;  // a tile of W and its mirror stay in cache
+    for (Index jb = 0; jb < n; jb += kTile)
+      for (Index ib = 0; ib <= jb; ib += kTile) {
+        const Index je = std::min(n, jb + kTile), ie = std::min(n, ib + kTile);
+        for (Index j = jb; j < je; ++j)
+          for (Index i = ib; i < std::min(ie, j + 1); ++i) {
+            const double r = Q(i, j) + W(i, j) + W(j, i);
+            (i == j ? diag : off) += r * r;
+          }
+      }
+  } else {
+    const Index panel = std::min<Index>(n, 192);
+    Matrix S(n, panel);
+    for (Index j = 0; j < n; j += panel) {
+      const Index w = std::min(panel, n - j), rows = j + w;
+      S.topLeftCorner(rows, w).noalias() = W.topRows(rows) * A.middleRows(j, w).transpose();
+      for (Index q = 0; q < w; ++q) {
+        const Index c = j + q;
+        for (Index i = 0; i <= c; ++i) {
+          const double r = Q(i, c) + S(i, q) - P(i, c);
+          (i == c ? diag : off) += r * r;
+        }
+      }
+    }
+  }
+  return std::sqrt(2.0 * off + diag);
+}
+
+}  // namespace
+
+namespace internal {
+// RelativeResidual with a caller-owned n x n workspace (kept by LyapunovSolver between solves).
+double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
+                        const Matrix* E, Matrix* work);
+}  // namespace internal
+
 double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
                         const Matrix* E) {
+  Matrix work;
+  return internal::RelativeResidual(kind, A, Q, P, E, &work);
+}
+
+namespace internal {
+
+double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
+                        const Matrix* E, Matrix* work) {
   const double na = A.norm(), np = P.norm(), nq = Q.norm();
   // For a symmetric P the two halves of the continuous operator are transposes of each other,
   // and the discrete A P A^T is symmetric: half of the products suffice.
   const bool symmetric = IsExactlySymmetric(P);
+  if (!E && symmetric && IsExactlySymmetric(Q)) {
+    const double denom = kind == EquationKind::kContinuous ? 2.0 * na * np + nq
+                                                           : na * na * np + np + nq;
+    const double r = SymmetricResidualNorm(kind == EquationKind::kContinuous, A, Q, P, work);
+    return denom > 0 ? r / denom : r;
+  }
   Matrix R = Q;
   double denom;
   if (kind == EquationKind::kContinuous) {
@@ -215,6 +288,8 @@ double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, con
   return denom > 0 ? R.norm() / denom : R.norm();
 }
 
+}  // namespace internal
+
 // ---- solver --------------------------------------------------------------------------------
 
 namespace {
@@ -223,6 +298,72 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// Cholesky factorization (LAPACK, upper triangle, in place) of the k x k matrix at S; true iff
+// it succeeds, i.e. S is numerically positive definite.
+bool CholeskySucceeds(double* S, Index k) {
+  const int ki = static_cast<int>(k);
+  int info = 0;
+  dpotrf_("U", &ki, S, &ki, &info, 1);
+  return info == 0;
+}
+
+// Q + delta I positive definite on every connected component of the graph of a symmetric Q
+// (the same answer as on all of Q, which is block diagonal after a permutation). The graph is
+// read from the upper triangle; a column that touches the connected prefix 0..c-1 joins it at
+// its first nonzero, so a dense Q costs O(n) per column before the Cholesky. A component is
+// factorized in `work` (the whole of Q when it is connected: one copy and one dpotrf).
+bool PsdByComponents(const Matrix& Q, double delta, Matrix* work) {
+  const int n = static_cast<int>(Q.rows());
+  if (n == 0) return true;
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  int prefix = 1;  // states 0 .. prefix-1 are known to be one component
+  for (int c = 1; c < n; ++c) {
+    const double* col = Q.data() + static_cast<Index>(c) * n;
+    for (int r = 0; r < c; ++r) {
+      if (col[r] == 0.0) continue;
+      const int a = find(r), b = find(c);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+      if (prefix == c) {  // every r' < c is in r's component already
+        prefix = c + 1;
+        break;
+      }
+    }
+  }
+  if (prefix == n) {
+    internal::ResizeUninitialized(work, n, n);
+    *work = Q;
+    work->diagonal().array() += delta;
+    return CholeskySucceeds(work->data(), n);
+  }
+  // Members grouped by root (counting sort, ascending within a component).
+  std::vector<int> count(n + 1, 0), root(n);
+  for (int i = 0; i < n; ++i) ++count[(root[i] = find(i)) + 1];
+  for (int i = 0; i < n; ++i) count[i + 1] += count[i];
+  std::vector<int> members(n), fill(count.begin(), count.end() - 1);
+  for (int i = 0; i < n; ++i) members[fill[root[i]]++] = i;
+  std::vector<double> S;
+  for (int g = 0; g < n; ++g) {
+    const int k = count[g + 1] - count[g];
+    if (k == 0) continue;
+    const int* m = members.data() + count[g];
+    if (k == 1) {
+      if (!(Q(m[0], m[0]) + delta > 0.0)) return false;
+      continue;
+    }
+    S.resize(static_cast<size_t>(k) * k);
+    for (int c = 0; c < k; ++c)
+      for (int r = 0; r <= c; ++r) S[static_cast<size_t>(c) * k + r] = Q(m[r], m[c]);
+    for (int c = 0; c < k; ++c) S[static_cast<size_t>(c) * k + c] += delta;
+    if (!CholeskySucceeds(S.data(), k)) return false;
+  }
+  return true;
 }
 
 bool IsUpperTriangular(const Matrix& A) {
@@ -243,7 +384,12 @@ struct LyapunovSolver::Impl {
   Matrix A;       // as given
   Matrix E;       // as given (generalized only)
   Eigen::PartialPivLU<Matrix> e_lu;
-  Matrix Ahat;    // E^{-1} A (generalized) or A
+  Matrix ahat_generalized;  // E^{-1} A (generalized only)
+  // The matrix whose Schur form is used: E^{-1} A, or A itself (no copy).
+  const Matrix& Ahat() const { return generalized ? ahat_generalized : A; }
+  // The one n x n workspace of a dense solve (PSD test, transformations, residual), kept
+  // between solve() calls: fresh buffers cost first-touch page faults.
+  Matrix work;
   bool have_schur_vectors = false;
   bool triangular_input = false;  // A already upper triangular: T = A, U = I
   internal::RealSchurForm schur;
@@ -312,8 +458,8 @@ void LyapunovSolver::Impl::Analyze() {
                          "); the pencil has infinite eigenvalues";
       return;
     }
-    Ahat = e_lu.solve(A);
-    if (!Ahat.allFinite()) {
+    ahat_generalized = e_lu.solve(A);
+    if (!ahat_generalized.allFinite()) {
       analysis_status = SolveStatus::kNumericalFailure;
       analysis.status = analysis_status;
       analysis.message = "E is singular: E^-1 A overflows";
@@ -323,7 +469,7 @@ void LyapunovSolver::Impl::Analyze() {
       analysis.warnings.push_back("E is ill-conditioned (rcond " + Num(rcond) +
                                   "): accuracy of the reduction to standard form may suffer");
   } else {
-    Ahat = A;
+    ahat_generalized.resize(0, 0);
   }
 
   std::string error;
@@ -331,20 +477,21 @@ void LyapunovSolver::Impl::Analyze() {
   bool use_blocks = false;
   if (!generalized && (options.method == LyapunovMethod::kAuto ||
                        options.method == LyapunovMethod::kBlockTriangular)) {
-    block_structure = AnalyzeBlockStructure(Ahat);
+    block_structure = AnalyzeBlockStructure(Ahat());
     have_block_structure = true;
     if (options.method == LyapunovMethod::kBlockTriangular) {
       use_blocks = true;
     } else if (n >= kAutoBlockMinSize && block_structure.num_blocks() > 1) {
       const double dense_flops = 25.0 * static_cast<double>(n) * n * n;
-      use_blocks = EstimateBlockSolverFlops(block_structure, Ahat) < kAutoBlockRatio * dense_flops;
+      use_blocks =
+          EstimateBlockSolverFlops(block_structure, Ahat()) < kAutoBlockRatio * dense_flops;
     }
     if (use_blocks && options.method == LyapunovMethod::kAuto)
       auto_method = LyapunovMethod::kBlockTriangular;
     analysis.method = Resolve(options.method);
   }
   if (use_blocks) {
-    if (!BlockEigenvalues(Ahat, block_structure, &schur.eigenvalues, &error)) {
+    if (!BlockEigenvalues(Ahat(), block_structure, &schur.eigenvalues, &error)) {
       analysis_status = SolveStatus::kNumericalFailure;
       analysis.status = analysis_status;
       analysis.message = "Schur decomposition failed: " + error;
@@ -353,13 +500,13 @@ void LyapunovSolver::Impl::Analyze() {
     schur.T.resize(0, 0);
     schur.U.resize(0, 0);
     have_schur_vectors = false;
-  } else if (IsUpperTriangular(Ahat)) {
+  } else if (IsUpperTriangular(Ahat())) {
     triangular_input = true;
-    schur.T = Ahat;
+    schur.T = Ahat();
     schur.U.resize(0, 0);
-    schur.eigenvalues = Ahat.diagonal().cast<std::complex<double>>();
+    schur.eigenvalues = Ahat().diagonal().cast<std::complex<double>>();
     have_schur_vectors = true;
-  } else if (!internal::ComputeRealSchur(Ahat, &schur, &error,
+  } else if (!internal::ComputeRealSchur(Ahat(), &schur, &error,
                                          NeedsSchurVectors(options.method))) {
     analysis_status = SolveStatus::kNumericalFailure;
     analysis.status = analysis_status;
@@ -436,7 +583,7 @@ void LyapunovSolver::Impl::Analyze() {
 
 bool LyapunovSolver::Impl::EnsureSchurVectors(std::string* error) {
   if (have_schur_vectors) return true;
-  if (!internal::ComputeRealSchur(Ahat, &schur, error, true)) return false;
+  if (!internal::ComputeRealSchur(Ahat(), &schur, error, true)) return false;
   have_schur_vectors = true;
   return true;
 }
@@ -468,7 +615,7 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
     case LyapunovMethod::kBartelsStewart: {
       if (!EnsureSchurVectors(message)) return SolveStatus::kNumericalFailure;
       const Matrix* U = triangular_input ? nullptr : &schur.U;
-      internal::BartelsStewartSolve(IsContinuous(), schur.T, U, Qhat, symmetric, P);
+      internal::BartelsStewartSolve(IsContinuous(), schur.T, U, Qhat, symmetric, P, &work);
       return SolveStatus::kSuccess;
     }
     case LyapunovMethod::kHammarling: {
@@ -507,11 +654,11 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
       const int cap = doubling ? options.max_iterations : options.max_smith_iterations;
       internal::IterationResult r;
       if (IsContinuous()) {
-        r = internal::CayleyContinuous(Ahat, Qhat, options.cayley_shift, doubling, tol, cap, P,
+        r = internal::CayleyContinuous(Ahat(), Qhat, options.cayley_shift, doubling, tol, cap, P,
                                        &schur.eigenvalues);
       } else {
-        r = doubling ? internal::DoublingStein(Ahat, Qhat, tol, cap, P)
-                     : internal::SmithStein(Ahat, Qhat, tol, cap, P);
+        r = doubling ? internal::DoublingStein(Ahat(), Qhat, tol, cap, P)
+                     : internal::SmithStein(Ahat(), Qhat, tol, cap, P);
       }
       *iterations = r.iterations;
       warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
@@ -527,7 +674,7 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
         return SolveStatus::kNotApplicable;
       }
       const internal::IterationResult r =
-          internal::SignContinuous(Ahat, Qhat, tol, options.max_iterations, P);
+          internal::SignContinuous(Ahat(), Qhat, tol, options.max_iterations, P);
       *iterations = r.iterations;
       warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
       if (!r.converged) {
@@ -549,7 +696,7 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
       BlockTriangularOptions bo;
       bo.singularity_tolerance = options.singularity_tolerance;
       const LyapunovSummary bs = SolveLyapunovBlockTriangular(
-          kind, Ahat, Qhat, P, bo, have_block_structure ? &block_structure : nullptr);
+          kind, Ahat(), Qhat, P, bo, have_block_structure ? &block_structure : nullptr);
       warnings->insert(warnings->end(), bs.warnings.begin(), bs.warnings.end());
       if (bs.status != SolveStatus::kSuccess) {
         *message = bs.message;
@@ -600,9 +747,13 @@ void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool s
 
 void LyapunovSolver::Impl::Finish(const Matrix& Q, const Matrix& P, Clock::time_point start) {
   const bool block = summary.method == LyapunovMethod::kBlockTriangular;
-  summary.relative_residual = block && block_residual_valid
-                                  ? block_residual
-                                  : RelativeResidual(kind, A, Q, P, generalized ? &E : nullptr);
+  if (block && block_residual_valid)
+    summary.relative_residual = block_residual;
+  else if (options.compute_residual)
+    summary.relative_residual =
+        internal::RelativeResidual(kind, A, Q, P, generalized ? &E : nullptr, &work);
+  else
+    summary.relative_residual = std::numeric_limits<double>::quiet_NaN();
   int want = options.estimate_condition;
   // The estimate needs a dense Schur form: automatic only for the dense methods.
   if (want < 0) want = (!block && n <= options.condition_auto_limit) ? 1 : 0;
@@ -656,7 +807,7 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
     const double q_norm1 = n == 0 ? 0.0 : Q.cwiseAbs().colwise().sum().maxCoeff();
     const double delta = 64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() *
                          q_norm1;
-    q_psd = n == 0 || IsPositiveSemidefiniteByComponents(Q, delta);
+    q_psd = n == 0 || PsdByComponents(Q, delta, &work);
   }
   summary.is_covariance = summary.stable && symmetric && q_psd;
   if (symmetric && !q_psd)
@@ -768,6 +919,7 @@ LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
   if (E) RequireFinite(*E, "E");
   const auto start = Clock::now();
   impl_->n = A.rows();
+  internal::ResizeUninitialized(&impl_->A, A.rows(), A.cols());  // huge-page hint, then copy
   impl_->A = A;
   if (E) impl_->E = *E;
   else impl_->E.resize(0, 0);
@@ -787,6 +939,10 @@ SolveStatus LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
     throw std::invalid_argument("Q must be " + std::to_string(impl_->n) + " x " +
                                 std::to_string(impl_->n));
   RequireFinite(Q, "Q");
+  if (P == &Q) {  // the solution overwrites Q, which the refinement and the residual still read
+    const Matrix q = Q;
+    return impl_->Solve(q, P, impl_->options.method);
+  }
   return impl_->Solve(Q, P, impl_->options.method);
 }
 

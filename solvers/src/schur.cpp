@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "covprop/solvers/internal/huge_pages.hpp"
+
 extern "C" {
 // LAPACK: real Schur factorization A = Z T Z^T.
 void dgees_(const char* jobvs, const char* sort, int (*select)(const double*, const double*),
@@ -24,8 +26,10 @@ bool ComputeRealSchur(const Matrix& A, RealSchurForm* schur, std::string* error,
     if (error) *error = "matrix has non-finite entries";
     return false;
   }
+  // Both n x n outputs get the huge-page hint before their first touch (internal/huge_pages.hpp).
+  ResizeUninitialized(&schur->T, n, n);
   schur->T = A;
-  schur->U.resize(want_vectors ? n : 0, want_vectors ? n : 0);
+  ResizeUninitialized(&schur->U, want_vectors ? n : 0, want_vectors ? n : 0);
   const char* jobvs = want_vectors ? "V" : "N";
   const int ldvs = want_vectors ? static_cast<int>(std::max<Eigen::Index>(n, 1)) : 1;
   double dummy_vs = 0.0;

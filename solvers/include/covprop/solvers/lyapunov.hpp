@@ -74,6 +74,12 @@ struct LyapunovOptions {
   /// Largest n for which automatic refinement is on (its residual costs O(n^3) double-double).
   int refinement_auto_limit = 400;
 
+  /// Compute LyapunovSummary::relative_residual (the CONTRACTS.md residual of the returned P on
+  /// the original equation): one n x n product with A (continuous) or about 1.6 (discrete), a
+  /// few percent of a dense solve. false: the residual is NaN; for callers that solve in a loop
+  /// and check P another way. Refinement computes its own residual either way.
+  bool compute_residual = true;
+
   /// Estimate the condition (sep) with a 1-norm estimator: a few extra triangular solves.
   /// -1: automatic (on for n <= condition_auto_limit), 0: off, 1: on.
   int estimate_condition = -1;
@@ -143,7 +149,7 @@ class LyapunovSolver {
   LyapunovSolver& compute(const Matrix& A, const Matrix& E);
 
   /// Solves for P with right-hand side Q (any square Q; a non-symmetric Q gives a warning and
-  /// a non-symmetric P).
+  /// a non-symmetric P). P may be &Q (Q is then copied once: the residual needs it).
   SolveStatus solve(const Matrix& Q, Matrix* P);
   /// Solves for a factor with Q = B B^T: on success P = L L^T with L n x n (lower triangular
   /// from Hammarling, which auto uses for stable problems; other methods factor their P when it
