@@ -12,6 +12,7 @@
 #include <new>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
@@ -22,6 +23,9 @@
 extern "C" {
 void dgeqrf_(const int* m, const int* n, double* a, const int* lda, double* tau, double* work,
              const int* lwork, int* info);
+void dsyevd_(const char* jobz, const char* uplo, const int* n, double* a, const int* lda,
+             double* w, double* work, const int* lwork, int* iwork, const int* liwork, int* info,
+             std::size_t jobz_len, std::size_t uplo_len);
 }
 
 namespace covprop {
@@ -172,10 +176,17 @@ struct ChunkedFactor {
   }
   /// *out = Z C for C with `cols` rows.
   void Times(const Matrix& C, Matrix* out) const {
-    out->resize(n, C.cols());
-    AdviseHugePages(out->data(), out->size());
-    out->setZero();
-    for (size_t i = 0; i < chunks.size(); ++i)
+    if (out->rows() != n || out->cols() != C.cols()) {
+      out->resize(n, C.cols());
+      AdviseHugePages(out->data(), out->size());
+    }
+    if (chunks.empty()) {
+      out->setZero();
+      return;
+    }
+    // The first panel assigns (no zeroing pass over the n x r result), the others accumulate.
+    out->noalias() = Panel(0) * C.topRows(Width(0));
+    for (size_t i = 1; i < chunks.size(); ++i)
       out->noalias() += Panel(i) * C.middleRows(static_cast<Eigen::Index>(i) * chunk, Width(i));
   }
   Matrix Assemble() const { return Columns(0, cols); }
@@ -184,6 +195,33 @@ struct ChunkedFactor {
     cols = 0;
   }
 };
+
+/// Eigen-decomposition of a symmetric matrix, eigenvalues ascending: LAPACK's divide and conquer
+/// (dsyevd, level 3: 15 ms against Eigen's 45-50 ms for the 413 x 413 Gram matrix of rail
+/// 20209), Eigen's solver if LAPACK fails. False if both fail.
+bool SymmetricEigen(const Matrix& G, Vector* l, Matrix* V) {
+  const int k = static_cast<int>(G.rows());
+  *V = G;
+  l->resize(k);
+  if (k == 0) return true;
+  int lwork = -1, liwork = -1, info = 0, iquery = 0;
+  double query = 0.0;
+  dsyevd_("V", "L", &k, V->data(), &k, l->data(), &query, &lwork, &iquery, &liwork, &info, 1, 1);
+  if (info == 0) {
+    lwork = std::max(1, static_cast<int>(query));
+    liwork = std::max(1, iquery);
+    std::vector<double> work(static_cast<size_t>(lwork));
+    std::vector<int> iwork(static_cast<size_t>(liwork));
+    dsyevd_("V", "L", &k, V->data(), &k, l->data(), work.data(), &lwork, iwork.data(), &liwork,
+            &info, 1, 1);
+    if (info == 0 && l->allFinite()) return true;
+  }
+  Eigen::SelfAdjointEigenSolver<Matrix> es(G);
+  if (es.info() != Eigen::Success) return false;
+  *l = es.eigenvalues();
+  *V = es.eigenvectors();
+  return true;
+}
 
 /// Incrementally maintained Gram matrix Z^T Z (for ||X||_F = ||Z^T Z||_F and compression).
 struct Gram {
@@ -771,9 +809,10 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
   pnorm = gram.FrobeniusNorm();
   double pnorm_out = pnorm;  // ||Z^T Z||_F of what is returned
   if (opt_.compress && Z.cols > 0) {
-    Eigen::SelfAdjointEigenSolver<Matrix> es(gram.G);
-    if (es.info() == Eigen::Success) {
-      const Vector& l = es.eigenvalues();  // ascending
+    Vector l;
+    Matrix V;
+    if (SymmetricEigen(gram.G, &l, &V)) {
+      // l ascending, V orthonormal eigenvectors
       const Eigen::Index k = l.size();
       const double lmax = std::max(l(k - 1), 0.0);
       // Allowed ||Delta X||_F so that the residual measure moves by at most fraction * tol:
@@ -803,7 +842,7 @@ LowRankStatus AdiSolver::Run(Matrix* Zout) {
       }
       (void)lmax;
       const Eigen::Index keep = k - drop;
-      Matrix Vr = es.eigenvectors().rightCols(keep).rowwise().reverse();
+      Matrix Vr = V.rightCols(keep).rowwise().reverse();
       Z.Times(Vr, Zout);
       // ||X||_F of the result without another n r^2 product: Zout^T Zout = diag(kept l).
       pnorm_out = l.tail(keep).cwiseMax(0.0).norm();

@@ -29,6 +29,10 @@ struct LrShiftedSystem::Impl {
   cholmod_sparse* lower = nullptr;
   cholmod_factor* symbolic_chol = nullptr;
   bool cholesky_failed_once = false;  // indefinite once: stop trying for this system
+  // cholmod_solve2 solution and workspace, shared by every factor of this system (the solves
+  // are sequential): one set of fresh pages per system, not one per shift (12 factors of
+  // rail 20209 each faulted their own 3.4 MB in).
+  cholmod_dense *solve_x = nullptr, *solve_y = nullptr, *solve_e = nullptr;
   // UMFPACK symbolic analyses (real and complex), made on first use.
   void* symbolic_real = nullptr;
   void* symbolic_complex = nullptr;
@@ -38,6 +42,9 @@ struct LrShiftedSystem::Impl {
     if (symbolic_real) umfpack_di_free_symbolic(&symbolic_real);
     if (symbolic_complex) umfpack_zi_free_symbolic(&symbolic_complex);
     if (common_started) {
+      if (solve_x) cholmod_free_dense(&solve_x, &common);
+      if (solve_y) cholmod_free_dense(&solve_y, &common);
+      if (solve_e) cholmod_free_dense(&solve_e, &common);
       if (symbolic_chol) cholmod_free_factor(&symbolic_chol, &common);
       if (lower) cholmod_free_sparse(&lower, &common);
       cholmod_finish(&common);
@@ -56,12 +63,7 @@ class CholmodFactor final : public LrFactor {
  public:
   CholmodFactor(LrShiftedSystem::Impl* sys, cholmod_factor* f, double sign)
       : sys_(sys), f_(f), sign_(sign) {}
-  ~CholmodFactor() override {
-    if (x_) cholmod_free_dense(&x_, &sys_->common);
-    if (y_) cholmod_free_dense(&y_, &sys_->common);
-    if (e_) cholmod_free_dense(&e_, &sys_->common);
-    cholmod_free_factor(&f_, &sys_->common);
-  }
+  ~CholmodFactor() override { cholmod_free_factor(&f_, &sys_->common); }
   void Solve(const Matrix& R, Matrix* X) const override {
     cholmod_dense b;
     std::memset(&b, 0, sizeof(b));
@@ -74,13 +76,15 @@ class CholmodFactor final : public LrFactor {
     b.dtype = CHOLMOD_DOUBLE;
     // cholmod_solve2 reuses the solution and workspace arrays from call to call (cycled
     // shifts solve hundreds of times): no allocation, no fresh pages per solve.
-    if (!cholmod_solve2(CHOLMOD_A, f_, &b, nullptr, &x_, nullptr, &y_, &e_, &sys_->common) ||
-        !x_)
+    cholmod_dense*& x = sys_->solve_x;
+    if (!cholmod_solve2(CHOLMOD_A, f_, &b, nullptr, &x, nullptr, &sys_->solve_y, &sys_->solve_e,
+                        &sys_->common) ||
+        !x)
       throw std::bad_alloc();
     X->resize(R.rows(), R.cols());
     const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> px(
-        static_cast<const double*>(x_->x), R.rows(), R.cols(),
-        Eigen::OuterStride<>(static_cast<Eigen::Index>(x_->d)));
+        static_cast<const double*>(x->x), R.rows(), R.cols(),
+        Eigen::OuterStride<>(static_cast<Eigen::Index>(x->d)));
     X->noalias() = sign_ * px;
   }
   void Solve(const Matrix&, Eigen::MatrixXcd*) const override {
@@ -93,7 +97,6 @@ class CholmodFactor final : public LrFactor {
   LrShiftedSystem::Impl* sys_;
   cholmod_factor* f_;
   double sign_;  // the factor is of sign * (alpha A + beta E)
-  mutable cholmod_dense *x_ = nullptr, *y_ = nullptr, *e_ = nullptr;  // solve2 workspace
 };
 
 class UmfpackRealFactor final : public LrFactor {
@@ -221,6 +224,12 @@ LrFactorStatus LrShiftedSystem::Factor(double alpha, double beta,
       // 47 ms, simplicial 0.07 s and 13 ms. Dense-ish (3-D) problems reach ratios in the
       // thousands and still go supernodal.
       s.common.supernodal_switch = 400.0;
+      // Exact room for L (the symbolic column counts are exact): CHOLMOD's default growth room
+      // (for later updates, 1.2 x + 5 per column) makes the final packing copy the whole
+      // factor into a fresh allocation, a quarter of the factorization time on rail 20209.
+      s.common.grow0 = 1.0;
+      s.common.grow1 = 1.0;
+      s.common.grow2 = 0;
       // Lower triangle of the union pattern.
       std::vector<int> lp(s.n + 1, 0), li;
       for (int j = 0; j < s.n; ++j) {
