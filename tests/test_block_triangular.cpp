@@ -547,6 +547,77 @@ TEST(BlockTriangularSolve, LyapunovSolverMethodAndAuto) {
             LyapunovMethod::kBartelsStewart);
 }
 
+// One analysis of A, several right-hand sides; the two-phase form gives the same bits; the
+// LyapunovSolver (auto) that keeps one gives the same P for each Q as the one-shot function.
+TEST(BlockTriangularSolverReuse, OneAnalysisManyRightHandSides) {
+  for (EquationKind kind : {kC, kD}) {
+    Matrix A, Q0;
+    int K;
+    RandomBlockTriangular(kind, 60, 21, &A, &Q0, &K);
+    BlockTriangularSolver solver;
+    const LyapunovSummary& a = solver.compute(kind, A);
+    ASSERT_EQ(a.status, SolveStatus::kSuccess) << a.message;
+    EXPECT_EQ(a.eigenvalues.size(), A.rows());
+    BlockTriangularSolver two;
+    double flops = -1.0;
+    const BlockStructure& st = two.analyzePattern(A, &flops);
+    EXPECT_EQ(st.num_blocks(), AnalyzeBlockStructure(A).num_blocks());
+    EXPECT_DOUBLE_EQ(flops, EstimateBlockSolverFlops(st, A));
+    ASSERT_EQ(two.factorize(kind).status, SolveStatus::kSuccess);
+    LyapunovSolver reused(kind);  // auto: picks the block solver and keeps it
+    reused.compute(A);
+    for (unsigned k = 0; k < 3; ++k) {
+      SCOPED_TRACE(std::string(ToString(kind)) + " rhs " + std::to_string(k));
+      const Matrix Q = k == 0 ? Q0 : Matrix(test::RandomPsd(A.rows(), 2 + k, 30 + k));
+      Matrix P, P2, P3, Pref;
+      const LyapunovSummary s = solver.solve(Q, &P);
+      ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+      EXPECT_TRUE(s.is_covariance);
+      EXPECT_LT(s.relative_residual, 1e-14);
+      ASSERT_EQ(SolveLyapunovBlockTriangular(kind, A, Q, &Pref).status, SolveStatus::kSuccess);
+      EXPECT_EQ(P, Pref);
+      ASSERT_EQ(two.solve(Q, &P2).status, SolveStatus::kSuccess);
+      EXPECT_EQ(P2, Pref);
+      ASSERT_EQ(reused.solve(Q, &P3), SolveStatus::kSuccess);
+      EXPECT_EQ(reused.summary().method, LyapunovMethod::kBlockTriangular);
+      EXPECT_EQ(P3, Pref);
+      EXPECT_LT(RelDiff(P, Dense(kind, A, Q)), 1e-11);
+    }
+    // Non-symmetric Q: not applicable (the analysis stays usable).
+    Matrix Qn = Q0, P;
+    Qn(0, 1) += 1.0;
+    EXPECT_EQ(solver.solve(Qn, &P).status, SolveStatus::kNotApplicable);
+    EXPECT_EQ(solver.solve(Q0, &P).status, SolveStatus::kSuccess);
+    // Wrong size and non-finite Q throw.
+    EXPECT_THROW(solver.solve(Matrix::Zero(3, 3), &P), std::invalid_argument);
+    Matrix Qbad = Q0;
+    Qbad(2, 2) = std::numeric_limits<double>::infinity();
+    EXPECT_THROW(solver.solve(Qbad, &P), std::invalid_argument);
+  }
+}
+
+TEST(BlockTriangularSolverReuse, ErrorsAndFailedAnalysis) {
+  BlockTriangularSolver solver;
+  Matrix P;
+  EXPECT_THROW(solver.solve(Matrix::Zero(2, 2), &P), std::logic_error);
+  EXPECT_THROW(solver.factorize(kC), std::logic_error);
+  EXPECT_THROW(solver.compute(kC, Matrix::Zero(2, 3)), std::invalid_argument);
+  Matrix A = Matrix::Identity(3, 3);
+  A(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(solver.compute(kC, A), std::invalid_argument);
+  // l_1 + l_2 = 0: no unique solution, reported by compute() and by every solve().
+  Matrix F = Matrix::Zero(3, 3);
+  F(0, 0) = 1.0;
+  F(1, 1) = -1.0;
+  F(2, 2) = -2.0;
+  EXPECT_EQ(solver.compute(kC, F).status, SolveStatus::kNoUniqueSolution);
+  EXPECT_FALSE(solver.analysis().offending_eigenvalues.empty());
+  EXPECT_EQ(solver.solve(Matrix::Identity(3, 3), &P).status, SolveStatus::kNoUniqueSolution);
+  // A structure of another size is refused.
+  const BlockStructure other = AnalyzeBlockStructure(Matrix::Identity(4, 4));
+  EXPECT_THROW(solver.compute(kC, F, {}, &other), std::invalid_argument);
+}
+
 // ---- partial steady state --------------------------------------------------------------------
 
 TEST(PartialSteadyState, SeedExample4_8) {

@@ -160,6 +160,8 @@ BlockStructure AnalyzeBlockStructure(const Matrix& A) {
 
 namespace {
 
+double EstimateFlopsFromPattern(const BlockStructure& s, const Pattern& pattern);
+
 // Distinct off-diagonal block couplings: coupling[i] = blocks k > i with A_ik != 0 (sorted).
 std::vector<std::vector<int>> BlockCoupling(const BlockStructure& s, const Pattern& pat) {
   const int K = s.num_blocks();
@@ -181,9 +183,25 @@ std::vector<std::vector<int>> BlockCoupling(const BlockStructure& s, const Patte
 }  // namespace
 
 double EstimateBlockSolverFlops(const BlockStructure& s, const Matrix& A) {
+  return EstimateFlopsFromPattern(s, PatternOf(A));
+}
+
+BlockStructure AnalyzeBlockStructure(const Matrix& A, double* estimated_flops) {
+  if (A.rows() != A.cols())
+    throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
+                                std::to_string(A.cols()) + ")");
+  const Pattern pattern = PatternOf(A);
+  BlockStructure s = StructureFromPattern(static_cast<int>(A.rows()), pattern);
+  if (estimated_flops) *estimated_flops = EstimateFlopsFromPattern(s, pattern);
+  return s;
+}
+
+namespace {
+
+double EstimateFlopsFromPattern(const BlockStructure& s, const Pattern& pattern) {
   const int K = s.num_blocks();
   if (K <= 0) return 0.0;
-  const auto coupling = BlockCoupling(s, PatternOf(A));
+  const auto coupling = BlockCoupling(s, pattern);
   // Upper bound that ignores structural zeros of P: every pair i <= j costs a small
   // Sylvester solve (~ m_i m_j (m_i + m_j)) plus its forcing products
   // (2 m_i m_j sum_{k in D(i)} m_k + 2 m_i m_j sum_{l in D(j)} m_l); every diagonal block a
@@ -210,6 +228,8 @@ double EstimateBlockSolverFlops(const BlockStructure& s, const Matrix& A) {
   }
   return flops;
 }
+
+}  // namespace
 
 bool BlockEigenvalues(const Matrix& A, const BlockStructure& s, ComplexVector* eigenvalues,
                       std::string* error) {
@@ -622,15 +642,19 @@ Eigen::SparseMatrix<double> SparseOf(const Matrix& A, const Pattern& pat) {
 
 // Relative residual (CONTRACTS.md norms) with a sparse A; mask (optional) restricts the
 // residual, P and Q to the determined entries and A to the states they involve.
+double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S, const Matrix& Q,
+                      const Matrix& P);
+
 double SparseResidual(EquationKind kind, const Matrix& A, const Pattern& pat, const Matrix& Q,
                       const Matrix& P,
                       const Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic>* mask) {
   const Index n = A.rows();
   if (n == 0) return 0.0;
   const Eigen::SparseMatrix<double> S = SparseOf(A, pat);
+  if (!mask) return SparseResidual(kind, S, Q, P);
   const Matrix W = S * P;  // A P
   Matrix R = Q;
-  double na = S.norm();
+  double na;
   if (kind == EquationKind::kContinuous) {
     R += W;
     R += W.transpose();
@@ -638,26 +662,39 @@ double SparseResidual(EquationKind kind, const Matrix& A, const Pattern& pat, co
     R.noalias() += (S * W.transpose()).transpose();  // A P A^T = (A (A P)^T)^T
     R -= P;
   }
-  double nr, np, nq;
-  if (mask) {
-    std::vector<char> involved(n, 0);
-    for (Index c = 0; c < n; ++c)
-      for (Index r = 0; r < n; ++r)
-        if ((*mask)(r, c)) involved[r] = involved[c] = 1;
-    double a2 = 0;
-    for (Index c = 0; c < n; ++c)
-      for (int q = pat.col_start[c]; q < pat.col_start[c + 1]; ++q)
-        if (involved[c] && involved[pat.row[q]]) a2 += A(pat.row[q], c) * A(pat.row[q], c);
-    na = std::sqrt(a2);
-    const auto m = mask->cast<double>();
-    nr = (R.array() * m).matrix().norm();
-    np = (P.array() * m).matrix().norm();
-    nq = (Q.array() * m).matrix().norm();
+  // Restricted to the determined entries; A to the states they involve.
+  std::vector<char> involved(n, 0);
+  for (Index c = 0; c < n; ++c)
+    for (Index r = 0; r < n; ++r)
+      if ((*mask)(r, c)) involved[r] = involved[c] = 1;
+  double a2 = 0;
+  for (Index c = 0; c < n; ++c)
+    for (int q = pat.col_start[c]; q < pat.col_start[c + 1]; ++q)
+      if (involved[c] && involved[pat.row[q]]) a2 += A(pat.row[q], c) * A(pat.row[q], c);
+  na = std::sqrt(a2);
+  const auto m = mask->cast<double>();
+  const double nr = (R.array() * m).matrix().norm();
+  const double np = (P.array() * m).matrix().norm();
+  const double nq = (Q.array() * m).matrix().norm();
+  const double denom =
+      kind == EquationKind::kContinuous ? 2.0 * na * np + nq : na * na * np + np + nq;
+  return denom > 0 ? nr / denom : nr;
+}
+
+// Relative residual (CONTRACTS.md norms) with the sparse A = S, over all entries.
+double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S, const Matrix& Q,
+                      const Matrix& P) {
+  if (S.rows() == 0) return 0.0;
+  const Matrix W = S * P;  // A P
+  Matrix R = Q;
+  if (kind == EquationKind::kContinuous) {
+    R += W;
+    R += W.transpose();
   } else {
-    nr = R.norm();
-    np = P.norm();
-    nq = Q.norm();
+    R.noalias() += (S * W.transpose()).transpose();  // A P A^T = (A (A P)^T)^T
+    R -= P;
   }
+  const double na = S.norm(), nr = R.norm(), np = P.norm(), nq = Q.norm();
   const double denom =
       kind == EquationKind::kContinuous ? 2.0 * na * np + nq : na * na * np + np + nq;
   return denom > 0 ? nr / denom : nr;
@@ -1494,55 +1531,105 @@ bool IsPositiveSemidefiniteByComponents(const Matrix& Q, double delta) {
   return PsdByComponents(Q, z, delta);
 }
 
-LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
-                                             const Matrix& Q, Matrix* P,
-                                             const BlockTriangularOptions& options_in,
-                                             const BlockStructure* structure) {
-  const auto start = Clock::now();
-  const BlockTriangularOptions options = Checked(options_in);
-  // One scan of each input: the nonzeros give the finiteness and symmetry checks, the
-  // structure, the blocks and the PSD test (no other O(n^2) pass but writing P).
-  CheckSizes(A, Q);
-  Nonzeros a_nz, q_nz;
+struct BlockTriangularSolver::Impl {
+  EquationKind kind = EquationKind::kContinuous;
+  BlockTriangularOptions options;
+  bool computed = false;
+  bool scanned = false;  // a_nz, pattern and S describe the last A
+  int n = 0;
+  // The core refers to a_nz and structure: both live here, at fixed addresses.
+  Nonzeros a_nz;
+  Pattern pattern;
+  BlockStructure structure;
+  Eigen::SparseMatrix<double> S;  // A on its pattern (residual when the block one cannot)
+  std::unique_ptr<SparseBlockSolver> core;
+  LyapunovSummary analysis;
+  Nonzeros q_nz;  // reused between solves
+  void Scan(const Matrix& A);
+};
+
+BlockTriangularSolver::BlockTriangularSolver() : impl_(std::make_unique<Impl>()) {}
+BlockTriangularSolver::~BlockTriangularSolver() = default;
+BlockTriangularSolver::BlockTriangularSolver(BlockTriangularSolver&&) noexcept = default;
+BlockTriangularSolver& BlockTriangularSolver::operator=(BlockTriangularSolver&&) noexcept =
+    default;
+
+const LyapunovSummary& BlockTriangularSolver::analysis() const { return impl_->analysis; }
+
+// One scan of A: the nonzeros give the finiteness check, the structure and the blocks.
+void BlockTriangularSolver::Impl::Scan(const Matrix& A) {
+  if (A.rows() != A.cols())
+    throw std::invalid_argument("A must be square (it is " + std::to_string(A.rows()) + " x " +
+                                std::to_string(A.cols()) + ")");
+  computed = false;
+  scanned = false;
+  core.reset();
+  n = static_cast<int>(A.rows());
   ScanNonzeros(A, &a_nz);
   RequireFiniteNonzeros(a_nz, "A");
-  ScanNonzeros(Q, &q_nz);
-  RequireFiniteNonzeros(q_nz, "Q");
-  const bool continuous = kind == EquationKind::kContinuous;
-  LyapunovSummary sum;
-  sum.kind = kind;
-  sum.method = LyapunovMethod::kBlockTriangular;
-  sum.n = static_cast<int>(A.rows());
-  sum.generalized = false;
-  auto finish = [&](SolveStatus st, const std::string& msg) {
-    sum.status = st;
-    sum.message = msg;
-    if (st != SolveStatus::kSuccess) sum.is_covariance = false;
-    sum.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    return sum;
-  };
-  sum.symmetric_q = IsSymmetricFromNonzeros(Q, q_nz);
-  if (!sum.symmetric_q)
-    return finish(SolveStatus::kNotApplicable,
-                  "the block-triangular method needs a symmetric Q");
-  const Pattern pattern = PatternFromNonzeros(a_nz);
-  BlockStructure own;
+  pattern = PatternFromNonzeros(a_nz);
+  S = SparseOf(A, pattern);
+  scanned = true;
+}
+
+const BlockStructure& BlockTriangularSolver::analyzePattern(const Matrix& A,
+                                                            double* estimated_flops) {
+  Impl& m = *impl_;
+  m.Scan(A);
+  m.structure = StructureFromPattern(m.n, m.pattern);
+  if (estimated_flops) *estimated_flops = EstimateFlopsFromPattern(m.structure, m.pattern);
+  return m.structure;
+}
+
+const LyapunovSummary& BlockTriangularSolver::compute(EquationKind kind, const Matrix& A,
+                                                      const BlockTriangularOptions& options,
+                                                      const BlockStructure* structure) {
+  Impl& m = *impl_;
+  Checked(options);
+  m.Scan(A);
+  const int n = m.n;
   if (structure) {
-    const int n = static_cast<int>(A.rows());
     if (structure->n != n || static_cast<int>(structure->permutation.size()) != n ||
         static_cast<int>(structure->block_of_state.size()) != n ||
         structure->block_start.empty() || structure->block_start.front() != 0 ||
         structure->block_start.back() != n)
       throw std::invalid_argument("block structure does not belong to A (size mismatch)");
+    m.structure = *structure;
   } else {
-    own = StructureFromPattern(static_cast<int>(A.rows()), pattern);
+    m.structure = StructureFromPattern(n, m.pattern);
   }
-  const BlockStructure& bs = structure ? *structure : own;
-  SparseBlockSolver core(kind, a_nz, bs);
+  return factorize(kind, options);
+}
+
+const LyapunovSummary& BlockTriangularSolver::factorize(EquationKind kind,
+                                                        const BlockTriangularOptions& options_in) {
+  const auto start = Clock::now();
+  Impl& m = *impl_;
+  if (!m.scanned) throw std::logic_error("BlockTriangularSolver::factorize before analyzePattern");
+  m.options = Checked(options_in);
+  m.computed = false;
+  m.core.reset();
+  m.kind = kind;
+  const int n = m.n;
+  const bool continuous = kind == EquationKind::kContinuous;
+  LyapunovSummary& sum = m.analysis;
+  sum = LyapunovSummary{};
+  sum.kind = kind;
+  sum.method = LyapunovMethod::kBlockTriangular;
+  sum.n = n;
+  sum.generalized = false;
+  sum.is_covariance = false;  // only a successful solve makes P a covariance
+  auto finish = [&](SolveStatus st, const std::string& msg) -> const LyapunovSummary& {
+    sum.status = st;
+    sum.message = msg;
+    sum.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    m.computed = true;
+    return sum;
+  };
+  m.core = std::make_unique<SparseBlockSolver>(kind, m.a_nz, m.structure);
   std::string error;
-  if (!core.Analyze(&error)) return finish(SolveStatus::kNumericalFailure, error);
-  sum.eigenvalues = core.eigenvalues();
-  const Index n = A.rows();
+  if (!m.core->Analyze(&error)) return finish(SolveStatus::kNumericalFailure, error);
+  sum.eigenvalues = m.core->eigenvalues();
   const auto& lambda = sum.eigenvalues;
   bool stable = true;
   double worst = continuous ? -std::numeric_limits<double>::infinity() : 0.0;
@@ -1554,9 +1641,9 @@ LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
   sum.stable = stable;
   // Uniqueness on every eigenvalue pair, exactly the dense solver's test (a structurally zero
   // block of P with a singular pair would make the solution non-unique too).
-  const double tau = options.singularity_tolerance > 0
-                         ? options.singularity_tolerance
-                         : 64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon();
+  const double tau = m.options.singularity_tolerance > 0
+                         ? m.options.singularity_tolerance
+                         : 64.0 * std::max(n, 1) * std::numeric_limits<double>::epsilon();
   Vector abs_l = lambda.cwiseAbs(), re_l = lambda.real();
   std::size_t found = 0;
   // O(n) proof that no pair is singular for clearly stable spectra: continuous, every
@@ -1567,8 +1654,8 @@ LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
     for (Index i = 0; i < n && all_regular; ++i)
       all_regular = re_l(i) < 0.0 && -re_l(i) > tau * abs_l(i);
   } else {
-    const double m = n ? abs_l.maxCoeff() : 0.0;
-    all_regular = m * m < 1.0 - tau;
+    const double mx = n ? abs_l.maxCoeff() : 0.0;
+    all_regular = mx * mx < 1.0 - tau;
   }
   for (Index i = 0; i < n && !all_regular; ++i)
     for (Index j = i; j < n; ++j) {
@@ -1598,18 +1685,73 @@ LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
     sum.warnings.push_back(
         std::string(continuous ? "F is not stable (max Re(l) = " : "A is not stable (max |l| = ") +
         Num(worst, 6) + "): P solves the equation but is not a steady-state covariance");
-  if (!core.Solve(Q, q_nz, P, &error)) return finish(SolveStatus::kNumericalFailure, error);
+  return finish(SolveStatus::kSuccess, "");
+}
+
+LyapunovSummary BlockTriangularSolver::solve(const Matrix& Q, Matrix* P) {
+  Impl& m = *impl_;
+  if (!m.computed) throw std::logic_error("BlockTriangularSolver::solve before compute");
+  if (!P) throw std::invalid_argument("P must not be null");
+  const auto start = Clock::now();
+  if (Q.rows() != m.n || Q.cols() != m.n)
+    throw std::invalid_argument("Q must be " + std::to_string(m.n) + " x " +
+                                std::to_string(m.n) + " (it is " + SizeText(Q) + ")");
+  // One scan of Q: finiteness, symmetry, the pattern of P, the PSD test.
+  ScanNonzeros(Q, &m.q_nz);
+  RequireFiniteNonzeros(m.q_nz, "Q");
+  LyapunovSummary sum = m.analysis;
+  sum.is_covariance = false;
+  auto finish = [&](SolveStatus st, const std::string& msg) {
+    sum.status = st;
+    sum.message = msg;
+    if (st != SolveStatus::kSuccess) sum.is_covariance = false;
+    sum.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    return sum;
+  };
+  sum.symmetric_q = IsSymmetricFromNonzeros(Q, m.q_nz);
+  if (m.analysis.status != SolveStatus::kSuccess) return finish(m.analysis.status, m.analysis.message);
+  if (!sum.symmetric_q)
+    return finish(SolveStatus::kNotApplicable,
+                  "the block-triangular method needs a symmetric Q");
+  std::string error;
+  if (!m.core->Solve(Q, m.q_nz, P, &error)) return finish(SolveStatus::kNumericalFailure, error);
   sum.relative_residual = std::numeric_limits<double>::quiet_NaN();
-  if (options.compute_residual && !core.Residual(Q, q_nz, &sum.relative_residual))
-    sum.relative_residual = SparseResidual(kind, A, pattern, Q, *P, nullptr);
+  if (m.options.compute_residual && !m.core->Residual(Q, m.q_nz, &sum.relative_residual))
+    sum.relative_residual = SparseResidual(m.kind, m.S, Q, *P);
   // Covariance: stable and Q PSD (a rounding-level shifted Cholesky, as the dense solver).
   bool q_psd = true;
-  if (stable && n > 0) {
-    q_psd = PsdByComponents(Q, q_nz, -1.0);
+  if (sum.stable && m.n > 0) {
+    q_psd = PsdByComponents(Q, m.q_nz, -1.0);
     if (!q_psd) sum.warnings.push_back("Q is not positive semidefinite: P is not a covariance");
   }
-  sum.is_covariance = stable && q_psd;
+  sum.is_covariance = sum.stable && q_psd;
   return finish(SolveStatus::kSuccess, "");
+}
+
+LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
+                                             const Matrix& Q, Matrix* P,
+                                             const BlockTriangularOptions& options,
+                                             const BlockStructure* structure) {
+  const auto start = Clock::now();
+  CheckSizes(A, Q);
+  BlockTriangularSolver solver;
+  const LyapunovSummary& analysis = solver.compute(kind, A, options, structure);
+  LyapunovSummary sum;
+  if (analysis.status != SolveStatus::kSuccess) {
+    sum = analysis;
+    // Q is still checked: a non-finite Q is an input error and a non-symmetric one not
+    // applicable, whatever A is.
+    RequireFinite(Q, "Q");
+    sum.symmetric_q = IsExactlySymmetric(Q);
+    if (!sum.symmetric_q) {
+      sum.status = SolveStatus::kNotApplicable;
+      sum.message = "the block-triangular method needs a symmetric Q";
+    }
+  } else {
+    sum = solver.solve(Q, P);
+  }
+  sum.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return sum;
 }
 
 PartialSteadyStateResult PartialSteadyState(EquationKind kind, const Matrix& A, const Matrix& Q,

@@ -6,8 +6,10 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <numeric>
 #include <sstream>
@@ -405,6 +407,9 @@ struct LyapunovSolver::Impl {
   LyapunovMethod auto_method = LyapunovMethod::kBartelsStewart;
   BlockStructure block_structure;  // valid when have_block_structure
   bool have_block_structure = false;
+  // The block solver with its analysis of A (block Schur forms), when auto picks it.
+  BlockTriangularSolver block_solver;
+  bool have_block_solver = false;
   // Residual computed by the block solver (sparse A); invalid after a refinement correction.
   double block_residual = 0.0;
   bool block_residual_valid = false;
@@ -438,6 +443,7 @@ void LyapunovSolver::Impl::Analyze() {
   analysis.generalized = generalized;
   auto_method = LyapunovMethod::kBartelsStewart;
   have_block_structure = false;
+  have_block_solver = false;
   analysis.method = Resolve(options.method);
   analysis.is_covariance = false;  // only a successful solve can make P a covariance
   analysis_status = SolveStatus::kSuccess;
@@ -477,26 +483,34 @@ void LyapunovSolver::Impl::Analyze() {
   bool use_blocks = false;
   if (!generalized && (options.method == LyapunovMethod::kAuto ||
                        options.method == LyapunovMethod::kBlockTriangular)) {
-    block_structure = AnalyzeBlockStructure(Ahat());
+    double block_flops = 0.0;
+    // One scan of A, kept by the block solver for its factorization below.
+    block_structure = block_solver.analyzePattern(Ahat(), &block_flops);
     have_block_structure = true;
     if (options.method == LyapunovMethod::kBlockTriangular) {
       use_blocks = true;
     } else if (n >= kAutoBlockMinSize && block_structure.num_blocks() > 1) {
       const double dense_flops = 25.0 * static_cast<double>(n) * n * n;
-      use_blocks =
-          EstimateBlockSolverFlops(block_structure, Ahat()) < kAutoBlockRatio * dense_flops;
+      use_blocks = block_flops < kAutoBlockRatio * dense_flops;
     }
     if (use_blocks && options.method == LyapunovMethod::kAuto)
       auto_method = LyapunovMethod::kBlockTriangular;
     analysis.method = Resolve(options.method);
   }
   if (use_blocks) {
-    if (!BlockEigenvalues(Ahat(), block_structure, &schur.eigenvalues, &error)) {
+    // The block solver's analysis (block Schur forms) is kept for solve().
+    BlockTriangularOptions bo;
+    bo.singularity_tolerance = options.singularity_tolerance;
+    bo.compute_residual = options.compute_residual;
+    const LyapunovSummary& ba = block_solver.factorize(kind, bo);
+    if (ba.status == SolveStatus::kNumericalFailure) {
       analysis_status = SolveStatus::kNumericalFailure;
       analysis.status = analysis_status;
-      analysis.message = "Schur decomposition failed: " + error;
+      analysis.message = "Schur decomposition failed: " + ba.message;
       return;
     }
+    have_block_solver = true;
+    schur.eigenvalues = ba.eigenvalues;  // uniqueness and stability are judged below
     schur.T.resize(0, 0);
     schur.U.resize(0, 0);
     have_schur_vectors = false;
@@ -539,7 +553,18 @@ void LyapunovSolver::Impl::Analyze() {
   // |1 - l_i l_j| >= 1 - |l_i| |l_j| prove most pairs regular at once.
   Vector abs_l(n), re_l(n);
   for (Index i = 0; i < n; ++i) abs_l(i) = std::abs(lambda(i)), re_l(i) = lambda(i).real();
-  for (Index i = 0; i < n; ++i) {
+  // O(n) proof that no pair is singular for clearly stable spectra (the block solver's test):
+  // continuous, every Re l_i < 0 with |Re l_i| > tau |l_i| gives |Re l_i + Re l_j| >
+  // tau max(|l_i|, |l_j|); discrete, max |l|^2 < 1 - tau gives |1 - l_i l_j| > tau.
+  bool all_regular = n > 0;
+  if (IsContinuous()) {
+    for (Index i = 0; i < n && all_regular; ++i)
+      all_regular = re_l(i) < 0.0 && -re_l(i) > tau * abs_l(i);
+  } else {
+    const double m = n ? abs_l.maxCoeff() : 0.0;
+    all_regular = m * m < 1.0 - tau;
+  }
+  for (Index i = 0; i < n && !all_regular; ++i) {
     for (Index j = i; j < n; ++j) {
       if (IsContinuous()) {
         if (std::abs(re_l(i) + re_l(j)) > tau * std::max(abs_l(i), abs_l(j))) continue;
@@ -695,8 +720,11 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
       }
       BlockTriangularOptions bo;
       bo.singularity_tolerance = options.singularity_tolerance;
-      const LyapunovSummary bs = SolveLyapunovBlockTriangular(
-          kind, Ahat(), Qhat, P, bo, have_block_structure ? &block_structure : nullptr);
+      const LyapunovSummary bs =
+          have_block_solver
+              ? block_solver.solve(Qhat, P)
+              : SolveLyapunovBlockTriangular(kind, Ahat(), Qhat, P, bo,
+                                             have_block_structure ? &block_structure : nullptr);
       warnings->insert(warnings->end(), bs.warnings.begin(), bs.warnings.end());
       if (bs.status != SolveStatus::kSuccess) {
         *message = bs.message;
@@ -780,10 +808,43 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   summary = analysis;
   summary.method = Resolve(method);
   block_residual_valid = false;
-  // auto falls back to dense Bartels-Stewart where the block method does not apply.
-  if (method == LyapunovMethod::kAuto && summary.method == LyapunovMethod::kBlockTriangular &&
-      !IsExactlySymmetric(Q))
+  // Block-triangular: the block solver reads each input once (finiteness, symmetry, PSD test,
+  // residual all from its nonzero lists), so none of the dense O(n^2) passes below are made;
+  // at 609 states they cost four times the solve itself.
+  if (analysis_status == SolveStatus::kSuccess &&
+      summary.method == LyapunovMethod::kBlockTriangular && !generalized) {
+    BlockTriangularOptions bo;
+    bo.singularity_tolerance = options.singularity_tolerance;
+    bo.compute_residual = options.compute_residual;
+    const LyapunovSummary bs =
+        have_block_solver ? block_solver.solve(Q, P)
+                          : SolveLyapunovBlockTriangular(
+                                kind, A, Q, P, bo, have_block_structure ? &block_structure : nullptr);
+    // auto falls back to dense Bartels-Stewart where the block method does not apply.
+    const bool fall_back = method == LyapunovMethod::kAuto &&
+                           bs.status == SolveStatus::kNotApplicable && !bs.symmetric_q;
+    if (!fall_back) {
+      summary.symmetric_q = bs.symmetric_q;
+      for (const std::string& w : bs.warnings)
+        if (std::find(summary.warnings.begin(), summary.warnings.end(), w) ==
+            summary.warnings.end())
+          summary.warnings.push_back(w);
+      if (bs.status != SolveStatus::kSuccess) {
+        summary.seconds = compute_seconds + Seconds(start);
+        return Fail(bs.status, bs.message, summary.method);
+      }
+      summary.is_covariance = bs.is_covariance;
+      block_residual = bs.relative_residual;
+      block_residual_valid = true;
+      Refine(summary.method, Q, true, P);
+      Finish(Q, *P, start);
+      summary.status = SolveStatus::kSuccess;
+      last_status = SolveStatus::kSuccess;
+      return last_status;
+    }
     summary.method = LyapunovMethod::kBartelsStewart;
+  }
+  RequireFinite(Q, "Q");
   if (analysis_status != SolveStatus::kSuccess) {
     last_status = analysis_status;
     summary.seconds = compute_seconds;
@@ -915,12 +976,24 @@ LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
                                 std::to_string(A.cols()) + ")");
   if (E && (E->rows() != A.rows() || E->cols() != A.cols()))
     throw std::invalid_argument("E must have the size of A");
-  RequireFinite(A, "A");
   if (E) RequireFinite(*E, "E");
   const auto start = Clock::now();
   impl_->n = A.rows();
   internal::ResizeUninitialized(&impl_->A, A.rows(), A.cols());  // huge-page hint, then copy
-  impl_->A = A;
+  // Copy and finiteness check in one pass: each O(n^2) pass over A costs a quarter of the
+  // whole block-triangular solve at 609 states. Non-finite = all exponent bits set: adding
+  // one exponent unit then carries into the sign bit (integer OR, vectorized).
+  {
+    constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL, kUnit = 0x0010000000000000ULL;
+    const double* src = A.data();
+    double* dst = impl_->A.data();
+    std::uint64_t bad = 0;
+    for (Index k = 0; k < A.size(); ++k) {
+      dst[k] = src[k];
+      bad |= (std::bit_cast<std::uint64_t>(src[k]) & kExponent) + kUnit;
+    }
+    if (bad >> 63) RequireFinite(A, "A");  // throws, naming the first bad entry
+  }
   if (E) impl_->E = *E;
   else impl_->E.resize(0, 0);
   impl_->generalized = E != nullptr;
@@ -938,7 +1011,7 @@ SolveStatus LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
   if (Q.rows() != impl_->n || Q.cols() != impl_->n)
     throw std::invalid_argument("Q must be " + std::to_string(impl_->n) + " x " +
                                 std::to_string(impl_->n));
-  RequireFinite(Q, "Q");
+  // (Q's finiteness is checked in Impl::Solve: by the block solver from its nonzeros, or densely.)
   if (P == &Q) {  // the solution overwrites Q, which the refinement and the residual still read
     const Matrix q = Q;
     return impl_->Solve(q, P, impl_->options.method);

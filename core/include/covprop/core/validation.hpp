@@ -17,6 +17,7 @@ inline std::string SizeText(const Matrix& m) {
 
 /// Throws std::invalid_argument naming `name` and the first non-finite entry (1-based).
 inline void RequireFinite(const Matrix& m, const char* name) {
+  if (m.allFinite()) return;  // vectorized; the loop below only locates the first bad entry
   for (Eigen::Index j = 0; j < m.cols(); ++j)
     for (Eigen::Index i = 0; i < m.rows(); ++i)
       if (!std::isfinite(m(i, j)))

@@ -24,6 +24,7 @@
 /// result depends on the number of threads (every block is summed in a fixed order). Math and
 /// the rules below: docs/block-triangular.md.
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,8 @@ struct BlockStructure {
 /// edge i -> j for every exactly nonzero A(i,j), i != j). Throws std::invalid_argument when A
 /// is not square.
 BlockStructure AnalyzeBlockStructure(const Matrix& A);
+/// The same, and EstimateBlockSolverFlops for it, from one scan of A.
+BlockStructure AnalyzeBlockStructure(const Matrix& A, double* estimated_flops);
 
 /// Eigenvalues of A from the real Schur forms of its diagonal blocks (in block order:
 /// eigenvalues->segment(block_start[b], size) belongs to block b). False and a one-line error
@@ -101,6 +104,43 @@ LyapunovSummary SolveLyapunovBlockTriangular(EquationKind kind, const Matrix& A,
                                              const Matrix& Q, Matrix* P,
                                              const BlockTriangularOptions& options = {},
                                              const BlockStructure* structure = nullptr);
+
+/// The block-triangular solver with the analysis of A kept (Eigen-style compute, then solve):
+/// compute() scans A once, finds or checks the block structure, computes the real Schur forms
+/// of the diagonal blocks, the spectrum, stability and uniqueness; each solve() then scans Q
+/// once and back-substitutes. SolveLyapunovBlockTriangular is one compute() and one solve().
+/// LyapunovSolver (method auto / block-triangular) keeps one, so `covprop lyap` analyzes A once.
+class BlockTriangularSolver {
+ public:
+  BlockTriangularSolver();
+  ~BlockTriangularSolver();
+  BlockTriangularSolver(BlockTriangularSolver&&) noexcept;
+  BlockTriangularSolver& operator=(BlockTriangularSolver&&) noexcept;
+
+  /// Analyzes A (see the class comment). The returned summary (also analysis()) has status
+  /// kSuccess, kNumericalFailure (a Schur decomposition failed) or kNoUniqueSolution (pairs
+  /// in offending_eigenvalues). Non-square or non-finite A, invalid options, or a structure
+  /// that does not belong to A throw std::invalid_argument.
+  const LyapunovSummary& compute(EquationKind kind, const Matrix& A,
+                                 const BlockTriangularOptions& options = {},
+                                 const BlockStructure* structure = nullptr);
+  /// compute() in two halves (as Eigen's sparse solvers: analyzePattern, then factorize), for
+  /// a caller that decides from the structure whether to go on: analyzePattern() scans A once
+  /// (kept) and returns its block structure, with EstimateBlockSolverFlops when asked;
+  /// factorize() is the rest of compute() on that scan. Throws as compute().
+  const BlockStructure& analyzePattern(const Matrix& A, double* estimated_flops = nullptr);
+  const LyapunovSummary& factorize(EquationKind kind, const BlockTriangularOptions& options = {});
+  /// Summary of the last compute().
+  const LyapunovSummary& analysis() const;
+  /// Solves for P with right-hand side Q (symmetric; kNotApplicable otherwise). Returns the
+  /// analysis' status when compute() did not succeed. Throws std::logic_error before
+  /// compute(), std::invalid_argument for a Q of the wrong size or with non-finite entries.
+  LyapunovSummary solve(const Matrix& Q, Matrix* P);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// Result of PartialSteadyState.
 struct PartialSteadyStateResult {
