@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <new>
 #include <random>
@@ -17,6 +18,7 @@
 
 #include "covprop/core/block_sparse.hpp"
 #include "covprop/solvers/block_propagation.hpp"
+#include "covprop/solvers/internal/diagonal_tail_kernel.hpp"
 #include "covprop/solvers/propagation.hpp"
 #include "test_support.hpp"
 
@@ -443,6 +445,157 @@ TEST(DiagonalTailKernel, OverflowInHeadOrTailKeepsLastFiniteIterate) {
     Matrix one_more = P;
     EXPECT_FALSE(DenseSteps(c.Phi, c.Qd, one_more, 1).allFinite()) << where;
   }
+}
+
+
+// Every instruction-set variant of the kernel this CPU runs, on shapes around the vector
+// lengths and the task/column-block boundaries: one small task (n <= 128), 64-row tasks whose
+// last one is shorter than a vector (261 = 4 * 64 + 5: scalar rows) or not a multiple of it
+// with two column blocks (333: the overlapping last vector keeps its finished lanes' T), head
+// counts across the 8/12-row groups.
+TEST(DiagonalTailKernel, EveryIsaMatchesDense) {
+  int count = 0;
+  const internal::TailKernels* all = internal::AvailableTailKernels(&count);
+  ASSERT_GE(count, 1);
+  EXPECT_STREQ(all[count - 1].name, "baseline");
+  const std::vector<std::pair<Eigen::Index, Eigen::Index>> shapes = {
+      {4, 1}, {9, 2}, {15, 3}, {16, 4}, {23, 5}, {69, 9}, {69, 15}, {127, 13}, {261, 13},
+      {333, 9}};
+  unsigned seed = 500;
+  for (const auto& [n, h] : shapes) {
+    const Case c = HeadTailCase(++seed, n, h);
+    const Matrix ref = DenseSteps(c.Phi, c.Qd, c.P0, 3);
+    for (int v = 0; v < count; ++v) {
+      BlockPropagatorOptions options;
+      options.diagonal_tail_isa = all[v].name;
+      BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                           BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper),
+                           options);
+      ASSERT_EQ(prop.kernel(), std::string("diagonal-tail/") + all[v].name);
+      Matrix P = c.P0;
+      ASSERT_EQ(prop.Propagate(&P, 3).status, PropagationStatus::kSuccess);
+      EXPECT_LE(RelDiff(P, ref), 1e-14) << all[v].name << " n=" << n << " h=" << h;
+      EXPECT_EQ(test::RelativeAsymmetry(P), 0.0) << all[v].name << " n=" << n << " h=" << h;
+    }
+  }
+  BlockPropagatorOptions bad;
+  bad.diagonal_tail_isa = "sse9";
+  const Case c = HeadTailCase(1, 8, 1);
+  EXPECT_THROW(BlockPropagator(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                               BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper),
+                               bad),
+               std::invalid_argument);
+}
+
+// The mirror kernel against the plain loop "lower := upper", bit for bit (NaN payloads, -0.0
+// against +0.0), on sizes around every tile size; an already symmetric P is left unchanged.
+TEST(DiagonalTailKernel, MirrorKernelCopiesTheUpperTriangleBitwise) {
+  int count = 0;
+  const internal::TailKernels* all = internal::AvailableTailKernels(&count);
+  std::mt19937 rng(77);
+  for (int v = 0; v < count; ++v)
+    for (Eigen::Index n : {1, 2, 3, 5, 7, 8, 9, 12, 16, 17, 23, 31, 64, 69, 70}) {
+      Matrix A = RandomNormal(n, n, rng());
+      for (int e = 0; e < 5 && n > 1; ++e) {  // special values in both triangles
+        const Eigen::Index i = rng() % n, j = rng() % n;
+        A(i, j) = e == 0 ? std::nan("1") : e == 1 ? -0.0 : e == 2 ? 0.0 : A(i, j);
+      }
+      Matrix expected = A;
+      for (Eigen::Index j = 0; j < n; ++j)
+        for (Eigen::Index i = j + 1; i < n; ++i) expected(i, j) = expected(j, i);
+      Matrix got = A;
+      all[v].mirror(got.data(), n);
+      EXPECT_EQ(std::memcmp(got.data(), expected.data(), sizeof(double) * n * n), 0)
+          << all[v].name << " n=" << n;
+      Matrix again = got;  // symmetric now: nothing changes
+      all[v].mirror(again.data(), n);
+      EXPECT_EQ(std::memcmp(got.data(), again.data(), sizeof(double) * n * n), 0)
+          << all[v].name << " n=" << n;
+    }
+  // One differing lower entry at every position (diagonal tiles, off-diagonal tiles, the last
+  // rows and their corner): exactly that entry is restored.
+  for (int v = 0; v < count; ++v)
+    for (Eigen::Index n : {19, 21}) {
+      Matrix S = RandomNormal(n, n, 5);
+      S = (S + S.transpose()).eval();
+      for (Eigen::Index j = 0; j < n; ++j)
+        for (Eigen::Index i = j + 1; i < n; ++i) {
+          Matrix A = S;
+          A(i, j) = -0.0 * S(i, j) + 3.0 * (i == n - 1 ? -1.0 : 1.0);
+          all[v].mirror(A.data(), n);
+          ASSERT_EQ(std::memcmp(A.data(), S.data(), sizeof(double) * n * n), 0)
+              << all[v].name << " n=" << n << " at (" << i << ", " << j << ")";
+        }
+    }
+}
+
+// The head product phh = tt^T pht against Eigen.
+TEST(DiagonalTailKernel, HeadProductMatchesEigen) {
+  int count = 0;
+  const internal::TailKernels* all = internal::AvailableTailKernels(&count);
+  for (int v = 0; v < count; ++v)
+    for (Eigen::Index n : {1, 3, 8, 13, 69})
+      for (Eigen::Index h : {1, 2, 4, 7, 9, 15}) {
+        const Matrix tt = RandomNormal(n, h, static_cast<unsigned>(10 * n + h));
+        const Matrix pht = RandomNormal(n, h, static_cast<unsigned>(10 * n + h + 1));
+        Matrix phh = Matrix::Zero(h, h);
+        all[v].head_product(tt.data(), pht.data(), n, h, phh.data());
+        const Matrix ref = tt.transpose() * pht;  // only its upper triangle is promised
+        EXPECT_LE((phh.triangularView<Eigen::Upper>().toDenseMatrix() -
+                   ref.triangularView<Eigen::Upper>().toDenseMatrix())
+                      .norm(),
+                  1e-14 * (tt.norm() * pht.norm()))
+            << all[v].name << " n=" << n << " h=" << h;
+      }
+}
+
+// P whose strict lower triangle disagrees with its upper one (the caller changed P between
+// calls, or passed only the upper triangle): the upper triangle is the input, on the small
+// one-task path and on the 64-row task path, and the result is the one for the mirrored P.
+TEST(DiagonalTailKernel, NonSymmetricInputUsesTheUpperTriangle) {
+  for (Eigen::Index n : {69, 333}) {
+    const Case c = HeadTailCase(static_cast<unsigned>(n), n, 9);
+    BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                         BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper));
+    Matrix sym = c.P0;
+    ASSERT_EQ(prop.Propagate(&sym, 1).status, PropagationStatus::kSuccess);
+    const Matrix after_one = sym;
+    // Change only the lower triangle of the iterate, by an amount the result would show.
+    Matrix skewed = sym;
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index i = j + 1; i < n; ++i) skewed(i, j) += 1.0 + 0.01 * static_cast<double>(i);
+    skewed(n - 1, 0) = std::numeric_limits<double>::infinity();
+    ASSERT_EQ(prop.Propagate(&sym, 2).status, PropagationStatus::kSuccess);
+    ASSERT_EQ(prop.Propagate(&skewed, 2).status, PropagationStatus::kSuccess);
+    EXPECT_TRUE(skewed == sym) << n;  // bitwise: the lower triangle was ignored
+    EXPECT_LE(RelDiff(sym, DenseSteps(c.Phi, c.Qd, after_one, 2)), 1e-14) << n;
+    // And a change of the upper triangle between calls is seen (mirrored into the lower).
+    Matrix changed = after_one;
+    changed(0, n - 1) += 1.0;
+    Matrix changed_full = changed;
+    changed_full(n - 1, 0) = changed_full(0, n - 1);
+    ASSERT_EQ(prop.Propagate(&changed, 2).status, PropagationStatus::kSuccess);
+    EXPECT_LE(RelDiff(changed, DenseSteps(c.Phi, c.Qd, changed_full, 2)), 1e-14) << n;
+    EXPECT_EQ(test::RelativeAsymmetry(changed), 0.0) << n;
+  }
+}
+
+// One-step calls on the small path allocate nothing beyond what the summary itself needs
+// (a zero-step call builds the same summary).
+TEST(DiagonalTailKernel, SingleStepCallsAllocateOnlyTheSummary) {
+  const Case c = HeadTailCase(3, 69, 15);
+  BlockPropagator prop(BlockSparseMatrix::FromDense(c.Phi, c.part),
+                       BlockSparseMatrix::FromDense(c.Qd, c.part, Storage::kSymmetricUpper));
+  ASSERT_EQ(prop.kernel().rfind("diagonal-tail/", 0), 0u);
+  Matrix P = c.P0;
+  prop.Propagate(&P, 1);
+  const long one = AllocationsDuring([&] {
+    for (int k = 0; k < 20; ++k) prop.Propagate(&P, 1);
+  });
+  const long zero = AllocationsDuring([&] {
+    for (int k = 0; k < 20; ++k) prop.Propagate(&P, 0);
+  });
+  EXPECT_EQ(one, zero);
 }
 
 }  // namespace

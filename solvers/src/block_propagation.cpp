@@ -24,6 +24,11 @@ using MMap = Eigen::Map<Matrix, 0, Eigen::OuterStride<>>;
 using CMap3 = Eigen::Map<const Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
 using MMap3 = Eigen::Map<Eigen::Matrix3d, 0, Eigen::OuterStride<>>;
 
+// Non-finite test on the bits: the exponent is all ones iff adding one exponent unit to the
+// masked exponent carries into the sign bit.
+constexpr std::uint64_t kExponentBits = 0x7ff0000000000000ULL;
+constexpr std::uint64_t kExponentUnit = 0x0010000000000000ULL;
+
 /// dst += op(A) op(B), with a fixed-size path for 3 x 3 x 3 (sensor triads), where Eigen's
 /// dynamic path would pay call overhead for 27 multiply-adds.
 void AddProduct(double* dst, Eigen::Index ldd, Eigen::Index m, Eigen::Index n, const double* a,
@@ -83,6 +88,20 @@ void BlockPropagator::Prepare(const BlockSparseMatrix& Phi, const BlockSparseMat
   if (Phi.rows() == 0) throw std::invalid_argument("BlockPropagator: Phi is empty (0 x 0)");
   if (!Phi.AllFinite()) throw std::invalid_argument("Phi has a non-finite entry");
   if (!Qd.AllFinite()) throw std::invalid_argument("Qd has a non-finite entry");
+  if (!options.diagonal_tail_isa.empty()) {
+    int count = 0;
+    const internal::TailKernels* all = internal::AvailableTailKernels(&count);
+    std::string names;
+    bool found = false;
+    for (int v = 0; v < count; ++v) {
+      found = found || options.diagonal_tail_isa == all[v].name;
+      names += std::string(v ? ", " : "") + all[v].name;
+    }
+    if (!found)
+      throw std::invalid_argument("BlockPropagator: diagonal_tail_isa '" +
+                                  options.diagonal_tail_isa + "' is not one this CPU runs (" +
+                                  names + ")");
+  }
   n_ = 0;  // not prepared until the end (exception safety of prepared())
   options_ = options;
   user_part_ = Phi.partition();
@@ -267,10 +286,22 @@ void BlockPropagator::PrepareDiagonalTail() {
         }
     qs_start_[static_cast<size_t>(j) + 1] = static_cast<Eigen::Index>(qs_row_.size());
   }
+  qd_head_t_ = qd_head_.transpose();
+  phi_head_t_ = phi_head_.transpose();
   t_.setZero(n, h);
   phh_.setZero(h, h);
-  tail_rows_ = internal::SelectTailRowsKernel();
-  panel_width_ = 64;  // rows per task, a multiple of every kernel's vector length
+  kernels_ = &internal::SelectTailKernels();
+  if (!options_.diagonal_tail_isa.empty()) {
+    int count = 0;
+    const internal::TailKernels* all = internal::AvailableTailKernels(&count);
+    for (int v = 0; v < count; ++v)
+      if (options_.diagonal_tail_isa == all[v].name) kernels_ = &all[v];
+  }
+  // Small n: P and the result (2 x 8 n^2 bytes) stay in L1/L2, so one task over all rows (no
+  // scalar leftover rows: the last vector overlaps) and no software prefetch. Larger n: tasks
+  // of 64 rows, a multiple of every kernel's vector length, with prefetch.
+  small_ = n <= kSmallDim;
+  panel_width_ = small_ ? n : 64;
   panel_ok_.assign(static_cast<size_t>((n + panel_width_ - 1) / panel_width_), 1);
   tail_kernel_ = true;
   const double dn = static_cast<double>(n), dh = static_cast<double>(h), ds = dn - dh;
@@ -279,59 +310,50 @@ void BlockPropagator::PrepareDiagonalTail() {
 }
 
 std::string BlockPropagator::kernel() const {
-  return tail_kernel_ ? std::string("diagonal-tail/") + internal::TailRowsKernelName()
+  return tail_kernel_ ? std::string("diagonal-tail/") + kernels_->name
                       : std::string("block");
 }
 
 bool BlockPropagator::TailRows(Eigen::Index task, const Matrix& P, Matrix* next) {
   const Eigen::Index n = n_;
-  const auto h = static_cast<Eigen::Index>(head_.size());
   const Eigen::Index i0 = task * panel_width_, i1 = std::min(n, i0 + panel_width_);
   internal::TailKernelArgs args;
   args.n = n;
-  args.h = h;
+  args.h = static_cast<Eigen::Index>(head_.size());
   args.P = P.data();
   args.next = next->data();
   args.phi_h = phi_head_.data();
   args.d = tail_d_.data();
   args.tt = t_.data();
+  args.head = head_.data();
+  args.qht = qd_head_t_.data();
+  args.prefetch = !small_;
   // Column blocks of 256: the task's rows of a block (<= 128 KiB) stay in cache and its pages
-  // in the TLB while every vector of rows sweeps it.
+  // in the TLB while every vector of rows sweeps it. The last block also writes the head
+  // columns P+_{i,H_k} = T_{k i} d_i + Qd_{H_k i} (their mirror is written after all tasks).
   bool ok = true;
   constexpr Eigen::Index kColumnBlock = 256;
   for (Eigen::Index r0 = 0; r0 < n; r0 += kColumnBlock)
-    ok = tail_rows_(args, i0, i1, r0, std::min(n, r0 + kColumnBlock)) && ok;
+    ok = kernels_->rows(args, i0, i1, r0, std::min(n, r0 + kColumnBlock)) && ok;
+  if (qs_row_.empty()) return ok;
   double* out = next->data();
   // Non-finite check by the exponent bits (all ones: adding one exponent unit carries into the
   // sign bit), accumulated without branches.
-  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL, kUnit = 0x0010000000000000ULL;
   std::uint64_t bad = 0;
-  const double* tt = t_.data();
-  const double* qh = qd_head_.data();
-  const Eigen::Index* head = head_.data();
-  for (Eigen::Index i = i0; i < i1; ++i) {
-    if (head_of_[static_cast<size_t>(i)] >= 0) continue;  // head rows: after all tasks
-    // Qd_SS row i (= column i of the symmetric CSC).
+  // Qd_SS rows i of the task (= columns i of the symmetric CSC; head columns hold none).
+  for (Eigen::Index i = i0; i < i1; ++i)
     for (Eigen::Index q = qs_start_[static_cast<size_t>(i)];
          q < qs_start_[static_cast<size_t>(i) + 1]; ++q) {
       double& v = out[qs_row_[static_cast<size_t>(q)] * n + i];
       v += qs_val_[static_cast<size_t>(q)];
-      bad |= (std::bit_cast<std::uint64_t>(v) & kExponent) + kUnit;
+      bad |= (std::bit_cast<std::uint64_t>(v) & kExponentBits) + kExponentUnit;
     }
-    // P+_{i,H_k} = P+_{H_k,i} = T_{k i} d_i + Qd_{H_k i} (its mirror is written after all tasks).
-    const double di = tail_d_(i);
-    for (Eigen::Index k = 0; k < h; ++k) {
-      const double v = tt[k * n + i] * di + qh[i * h + k];
-      out[head[k] * n + i] = v;
-      bad |= (std::bit_cast<std::uint64_t>(v) & kExponent) + kUnit;
-    }
-  }
   return ok && (bad >> 63) == 0;
 }
 
 bool BlockPropagator::TailStep(const Matrix& P, Matrix* next) {
   const auto tasks = static_cast<Eigen::Index>(panel_ok_.size());
-  if (options_.parallel && n_ >= options_.diagonal_tail_parallel_min_dim) {
+  if (options_.parallel && n_ >= options_.diagonal_tail_parallel_min_dim && tasks > 1) {
     // Each task is a fixed set of rows: the result does not depend on the thread count.
     tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, tasks, 1),
                       [&](const tbb::blocked_range<Eigen::Index>& r) {
@@ -349,21 +371,26 @@ bool BlockPropagator::TailStep(const Matrix& P, Matrix* next) {
   if (h == 0) return ok;
   const Eigen::Index n = n_;
   double* out = next->data();
-  // Head rows: the mirror of the head columns, then P+_HH = T Phi_H.^T + Qd_HH, averaged with
-  // its transpose so that it is exactly symmetric.
+  // Head rows: the mirror of the head columns, then P+_HH = T Phi_H.^T + Qd_HH from its upper
+  // triangle (a <= b), written to both places: exactly symmetric.
   for (Eigen::Index k = 0; k < h; ++k) {
     const Eigen::Index r = head_[static_cast<size_t>(k)];
     for (Eigen::Index i = 0; i < n; ++i) out[i * n + r] = out[r * n + i];
   }
-  phh_.noalias() = t_.transpose() * phi_head_.transpose();
-  for (Eigen::Index b = 0; b < h; ++b)
-    for (Eigen::Index a = 0; a < h; ++a) {
-      const Eigen::Index ra = head_[static_cast<size_t>(a)], rb = head_[static_cast<size_t>(b)];
-      const double v = 0.5 * (phh_(a, b) + phh_(b, a)) + qd_head_(a, rb);
+  kernels_->head_product(t_.data(), phi_head_t_.data(), n, h, phh_.data());
+  std::uint64_t bad = 0;
+  const double* phh = phh_.data();
+  for (Eigen::Index b = 0; b < h; ++b) {
+    const Eigen::Index rb = head_[static_cast<size_t>(b)];
+    for (Eigen::Index a = 0; a <= b; ++a) {
+      const Eigen::Index ra = head_[static_cast<size_t>(a)];
+      const double v = phh[b * h + a] + qd_head_(a, rb);
       out[rb * n + ra] = v;
-      ok = ok && std::isfinite(v);
+      out[ra * n + rb] = v;
+      bad |= (std::bit_cast<std::uint64_t>(v) & kExponentBits) + kExponentUnit;
     }
-  return ok;
+  }
+  return ok && (bad >> 63) == 0;
 }
 
 void BlockPropagator::WTask(size_t task, const Matrix& P) {
@@ -555,7 +582,7 @@ PropagationSummary BlockPropagator::Run(Matrix* P, long long steps) {
   // The block kernel reads upper blocks, and the full square of diagonal blocks: mirror those.
   // The head/diagonal-tail kernel reads whole columns: mirror everything.
   if (tail_kernel_ && !use_mask_) {
-    MirrorUpper(P);
+    kernels_->mirror(P->data(), n_);  // writes nothing when P is already exactly symmetric
   } else {
     for (Eigen::Index b = 0; b < part_.num_blocks(); ++b) {
       const Eigen::Index o = part_.offset(b), s = part_.size(b);

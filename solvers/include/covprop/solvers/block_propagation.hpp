@@ -25,7 +25,7 @@
 #include "covprop/solvers/propagation.hpp"
 
 namespace covprop::internal {
-struct TailKernelArgs;
+struct TailKernels;
 }
 
 namespace covprop {
@@ -44,6 +44,10 @@ struct BlockPropagatorOptions {
   /// The head/diagonal-tail kernel uses TBB when n >= this (and `parallel`): below it one core
   /// streams P faster than two share it (609 states: 0.28 ms serial, 0.34 ms on two threads).
   Eigen::Index diagonal_tail_parallel_min_dim = 1000;
+  /// Instruction set of the head/diagonal-tail kernel: empty (default) for the fastest this CPU
+  /// runs, else "avx512", "avx2" or "baseline" (tests and benchmarks; Prepare() throws
+  /// std::invalid_argument for one this CPU lacks).
+  std::string diagonal_tail_isa;
 };
 
 /// A prepared propagator for one constant (Phi, Qd): workspace allocated once, then any number
@@ -59,7 +63,10 @@ struct BlockPropagatorOptions {
 /// of P is read once and written once.
 /// The tail part of Qd is kept sparse. Exactly symmetric: \f$d_i d_j\f$ is computed as one
 /// product for both triangles, the H x S part is written once to both places and the H x H
-/// block is averaged with its transpose.
+/// block is computed on and above its diagonal and written to both triangles. Before the first
+/// step a mirror kernel copies the upper triangle of P into the lower one where they differ
+/// (it writes nothing for the exactly symmetric P a previous call returned). Up to kSmallDim
+/// states the step is one task without software prefetch.
 class BlockPropagator {
  public:
   BlockPropagator() = default;
@@ -125,6 +132,9 @@ class BlockPropagator {
   bool TailRows(Eigen::Index task, const Matrix& P, Matrix* next);  // false: non-finite
   bool TailStep(const Matrix& P, Matrix* next);
 
+  /// Up to this many states the head/diagonal-tail kernel runs as one task without prefetch.
+  static constexpr Eigen::Index kSmallDim = 128;
+
   Eigen::Index n_ = 0;
   BlockPartition part_;       // refined
   BlockPartition user_part_;  // Phi's partition
@@ -160,11 +170,13 @@ class BlockPropagator {
   std::vector<Eigen::Index> qs_start_;      // CSC of Qd_SS (both triangles), n + 1
   std::vector<Eigen::Index> qs_row_;
   std::vector<double> qs_val_;
+  Matrix qd_head_t_;                        // Qd_H.^T (n x |H|), for the vector kernel
+  Matrix phi_head_t_;                       // Phi_H.^T (n x |H|), for the head product
   Matrix t_;                                // T^T = P Phi_H.^T (n x |H|)
   Matrix phh_;                              // T Phi_H.^T (|H| x |H|)
   Eigen::Index panel_width_ = 0;             // rows per task
-  bool (*tail_rows_)(const internal::TailKernelArgs&, Eigen::Index, Eigen::Index, Eigen::Index,
-                     Eigen::Index) = nullptr;
+  bool small_ = false;                      // n <= kSmallDim: one task, no prefetch
+  const internal::TailKernels* kernels_ = nullptr;
   std::vector<unsigned char> panel_ok_;
   double flops_per_step_ = 0.0;
   double bytes_per_step_ = 0.0;
