@@ -21,7 +21,6 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-#include <Eigen/Cholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <chrono>
@@ -35,6 +34,7 @@
 #include <stdexcept>
 
 #include "covprop/core/validation.hpp"
+#include "covprop/solvers/internal/psd_components.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/internal/triangular.hpp"
 
@@ -794,42 +794,12 @@ bool PsdByComponents(const Matrix& Q, const Nonzeros& z, double delta) {
     }
     delta = 64.0 * n * std::numeric_limits<double>::epsilon() * norm1;
   }
-  std::vector<int> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
+  internal::StateSets sets(n);
   for (int c = 0; c < n; ++c)
-    for (int q = z.col_start[c]; q < z.col_start[c + 1]; ++q) {
-      const int r = z.row[q];
-      if (r >= c) continue;
-      const int a = find(r), b = find(c);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
-  // Members grouped by root (counting sort, ascending within a component).
-  std::vector<int> count(n + 1, 0), root(n);
-  for (int i = 0; i < n; ++i) ++count[(root[i] = find(i)) + 1];
-  for (int i = 0; i < n; ++i) count[i + 1] += count[i];
-  std::vector<int> members(n), fill(count.begin(), count.end() - 1);
-  for (int i = 0; i < n; ++i) members[fill[root[i]]++] = i;
-  Matrix S;
-  for (int g = 0; g < n; ++g) {
-    const int k = count[g + 1] - count[g];
-    if (k == 0) continue;
-    const int* m = members.data() + count[g];
-    if (k == 1) {
-      if (!(Q(m[0], m[0]) + delta > 0.0)) return false;
-      continue;
-    }
-    S.resize(k, k);
-    for (int c = 0; c < k; ++c)
-      for (int r = 0; r < k; ++r) S(r, c) = Q(m[r], m[c]);
-    S.diagonal().array() += delta;
-    Eigen::LLT<Eigen::Ref<Matrix>> llt(S);
-    if (llt.info() != Eigen::Success) return false;
-  }
-  return true;
+    for (int q = z.col_start[c]; q < z.col_start[c + 1]; ++q)
+      if (z.row[q] < c) sets.Unite(z.row[q], c);
+  Matrix work;
+  return internal::ShiftedCholeskyByComponents(Q, &sets, delta, &work);
 }
 
 // Open-addressing set of block pairs (i, j), i <= j, mapping each to its insertion index.

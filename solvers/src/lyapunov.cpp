@@ -11,7 +11,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <numeric>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -24,14 +23,9 @@
 #include "covprop/solvers/internal/hammarling.hpp"
 #include "covprop/solvers/internal/huge_pages.hpp"
 #include "covprop/solvers/internal/iterative.hpp"
+#include "covprop/solvers/internal/psd_components.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/internal/symmetric_products.hpp"
-
-extern "C" {
-// LAPACK: Cholesky factorization.
-void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info,
-             std::size_t uplo_len);
-}
 
 namespace covprop {
 
@@ -302,15 +296,6 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-// Cholesky factorization (LAPACK, upper triangle, in place) of the k x k matrix at S; true iff
-// it succeeds, i.e. S is numerically positive definite.
-bool CholeskySucceeds(double* S, Index k) {
-  const int ki = static_cast<int>(k);
-  int info = 0;
-  dpotrf_("U", &ki, S, &ki, &info, 1);
-  return info == 0;
-}
-
 // Q + delta I positive definite on every connected component of the graph of a symmetric Q
 // (the same answer as on all of Q, which is block diagonal after a permutation). The graph is
 // read from the upper triangle; a column that touches the connected prefix 0..c-1 joins it at
@@ -319,53 +304,20 @@ bool CholeskySucceeds(double* S, Index k) {
 bool PsdByComponents(const Matrix& Q, double delta, Matrix* work) {
   const int n = static_cast<int>(Q.rows());
   if (n == 0) return true;
-  std::vector<int> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
+  internal::StateSets sets(n);
   int prefix = 1;  // states 0 .. prefix-1 are known to be one component
   for (int c = 1; c < n; ++c) {
     const double* col = Q.data() + static_cast<Index>(c) * n;
     for (int r = 0; r < c; ++r) {
       if (col[r] == 0.0) continue;
-      const int a = find(r), b = find(c);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+      sets.Unite(r, c);
       if (prefix == c) {  // every r' < c is in r's component already
         prefix = c + 1;
         break;
       }
     }
   }
-  if (prefix == n) {
-    internal::ResizeUninitialized(work, n, n);
-    *work = Q;
-    work->diagonal().array() += delta;
-    return CholeskySucceeds(work->data(), n);
-  }
-  // Members grouped by root (counting sort, ascending within a component).
-  std::vector<int> count(n + 1, 0), root(n);
-  for (int i = 0; i < n; ++i) ++count[(root[i] = find(i)) + 1];
-  for (int i = 0; i < n; ++i) count[i + 1] += count[i];
-  std::vector<int> members(n), fill(count.begin(), count.end() - 1);
-  for (int i = 0; i < n; ++i) members[fill[root[i]]++] = i;
-  std::vector<double> S;
-  for (int g = 0; g < n; ++g) {
-    const int k = count[g + 1] - count[g];
-    if (k == 0) continue;
-    const int* m = members.data() + count[g];
-    if (k == 1) {
-      if (!(Q(m[0], m[0]) + delta > 0.0)) return false;
-      continue;
-    }
-    S.resize(static_cast<size_t>(k) * k);
-    for (int c = 0; c < k; ++c)
-      for (int r = 0; r <= c; ++r) S[static_cast<size_t>(c) * k + r] = Q(m[r], m[c]);
-    for (int c = 0; c < k; ++c) S[static_cast<size_t>(c) * k + c] += delta;
-    if (!CholeskySucceeds(S.data(), k)) return false;
-  }
-  return true;
+  return internal::ShiftedCholeskyByComponents(Q, &sets, delta, work);
 }
 
 bool IsUpperTriangular(const Matrix& A) {
