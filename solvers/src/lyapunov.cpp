@@ -357,8 +357,6 @@ struct LyapunovSolver::Impl {
 
   // What kAuto means for this A (chosen in Analyze: block-triangular when the structure pays).
   LyapunovMethod auto_method = LyapunovMethod::kBartelsStewart;
-  BlockStructure block_structure;  // valid when have_block_structure
-  bool have_block_structure = false;
   // The block solver with its analysis of A (block Schur forms), when auto picks it.
   BlockTriangularSolver block_solver;
   bool have_block_solver = false;
@@ -394,7 +392,6 @@ void LyapunovSolver::Impl::Analyze() {
   analysis.n = static_cast<int>(n);
   analysis.generalized = generalized;
   auto_method = LyapunovMethod::kBartelsStewart;
-  have_block_structure = false;
   have_block_solver = false;
   analysis.method = Resolve(options.method);
   analysis.is_covariance = false;  // only a successful solve can make P a covariance
@@ -437,8 +434,7 @@ void LyapunovSolver::Impl::Analyze() {
                        options.method == LyapunovMethod::kBlockTriangular)) {
     double block_flops = 0.0;
     // One scan of A, kept by the block solver for its factorization below.
-    block_structure = block_solver.analyzePattern(Ahat(), &block_flops);
-    have_block_structure = true;
+    const BlockStructure& block_structure = block_solver.analyzePattern(Ahat(), &block_flops);
     if (options.method == LyapunovMethod::kBlockTriangular) {
       use_blocks = true;
     } else if (n >= kAutoBlockMinSize && block_structure.num_blocks() > 1) {
@@ -670,13 +666,8 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
         *message = "the block-triangular method needs a symmetric Q";
         return SolveStatus::kNotApplicable;
       }
-      BlockTriangularOptions bo;
-      bo.singularity_tolerance = options.singularity_tolerance;
-      const LyapunovSummary bs =
-          have_block_solver
-              ? block_solver.solve(Qhat, P)
-              : SolveLyapunovBlockTriangular(kind, Ahat(), Qhat, P, bo,
-                                             have_block_structure ? &block_structure : nullptr);
+      // compute() factorized the block solver whenever this method can be resolved.
+      const LyapunovSummary bs = block_solver.solve(Qhat, P);
       warnings->insert(warnings->end(), bs.warnings.begin(), bs.warnings.end());
       if (bs.status != SolveStatus::kSuccess) {
         *message = bs.message;
@@ -763,15 +754,10 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   // Block-triangular: the block solver reads each input once (finiteness, symmetry, PSD test,
   // residual all from its nonzero lists), so none of the dense O(n^2) passes below are made;
   // at 609 states they cost four times the solve itself.
+  // (The block method is only ever resolved with the block solver's analysis done.)
   if (analysis_status == SolveStatus::kSuccess &&
-      summary.method == LyapunovMethod::kBlockTriangular && !generalized) {
-    BlockTriangularOptions bo;
-    bo.singularity_tolerance = options.singularity_tolerance;
-    bo.compute_residual = options.compute_residual;
-    const LyapunovSummary bs =
-        have_block_solver ? block_solver.solve(Q, P)
-                          : SolveLyapunovBlockTriangular(
-                                kind, A, Q, P, bo, have_block_structure ? &block_structure : nullptr);
+      summary.method == LyapunovMethod::kBlockTriangular && have_block_solver) {
+    const LyapunovSummary bs = block_solver.solve(Q, P);
     // auto falls back to dense Bartels-Stewart where the block method does not apply.
     const bool fall_back = method == LyapunovMethod::kAuto &&
                            bs.status == SolveStatus::kNotApplicable && !bs.symmetric_q;
