@@ -55,6 +55,26 @@ constexpr LowerMasks kLowerMasks = MakeLowerMasks();
 // in sanitizer builds only. The vector kernels (plain loads and stores of their arguments'
 // arrays, checked by the callers' tests) are therefore not instrumented.
 #define COVPROP_NO_FAKE_STACK __attribute__((no_sanitize_address))
+// Lane permutations with a mask vector: GCC's __builtin_shuffle (two operands: indices modulo
+// 2 lanes; one operand: modulo lanes). Clang has no run-time-mask form, so there it is a lane
+// loop over the constant tables (the sanitizer/fuzzing builds; GCC is the production compiler).
+#if defined(__clang__)
+#define COVPROP_SHUFFLE2(out, x, y, m, lanes)                                     \
+  do {                                                                           \
+    for (int l_ = 0; l_ < (lanes); ++l_) {                                       \
+      const int k_ = static_cast<int>((m)[l_] % (2 * (lanes)));                  \
+      (out)[l_] = k_ < (lanes) ? (x)[k_] : (y)[k_ - (lanes)];                    \
+    }                                                                            \
+  } while (0)
+#define COVPROP_SHUFFLE1(out, x, m, lanes)                                        \
+  do {                                                                           \
+    for (int l_ = 0; l_ < (lanes); ++l_)                                         \
+      (out)[l_] = (x)[static_cast<int>((m)[l_] % (lanes))];                      \
+  } while (0)
+#else
+#define COVPROP_SHUFFLE2(out, x, y, m, lanes) ((out) = __builtin_shuffle((x), (y), (m)))
+#define COVPROP_SHUFFLE1(out, x, m, lanes) ((out) = __builtin_shuffle((x), (m)))
+#endif
 // Loops over the accumulator array fully unrolled: an array indexed in a loop would live in
 // memory (zeroed with rep stos on every call).
 #define COVPROP_UNROLL _Pragma("GCC unroll 16")
@@ -212,8 +232,8 @@ constexpr LowerMasks kLowerMasks = MakeLowerMasks();
       for (int j = 0; j < (LANES); ++j)                                                          \
         if (!(j & s)) {                                                                          \
           const NAME##V x = r[j], y = r[j + s];                                                  \
-          r[j] = __builtin_shuffle(x, y, lo);                                                    \
-          r[j + s] = __builtin_shuffle(x, y, hi);                                                \
+          COVPROP_SHUFFLE2(r[j], x, y, lo, (LANES));                                             \
+          COVPROP_SHUFFLE2(r[j + s], x, y, hi, (LANES));                                         \
         }                                                                                        \
     }                                                                                            \
   }                                                                                              \
@@ -294,7 +314,9 @@ constexpr LowerMasks kLowerMasks = MakeLowerMasks();
          w /= 2, --st) {                                                                         \
       NAME##U m;                                                                                 \
       std::memcpy(&m, kSwap[st].lo, sizeof m);                                                   \
-      v += __builtin_shuffle(v, m);                                                              \
+      NAME##V t;                                                                                 \
+      COVPROP_SHUFFLE1(t, v, m, (LANES));                                                        \
+      v += t;                                                                                    \
     }                                                                                            \
     return v[0];                                                                                 \
   }                                                                                              \
@@ -387,6 +409,8 @@ COVPROP_TAIL_KERNEL(BaselineRows, , 2, 8)
 #undef COVPROP_TAIL_CASE
 #undef COVPROP_TAIL_KERNEL
 #undef COVPROP_NO_FAKE_STACK
+#undef COVPROP_SHUFFLE1
+#undef COVPROP_SHUFFLE2
 #undef COVPROP_UNROLL
 
 struct Table {
