@@ -2,7 +2,10 @@
 // sizes straddling the recursion's base size, symmetric and general right-hand sides.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "covprop/solvers/internal/bartels_stewart.hpp"
+#include "covprop/solvers/internal/psd_components.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/internal/triangular.hpp"
 #include "test_support.hpp"
@@ -176,6 +179,114 @@ TEST(BartelsStewart, WorkspaceAndInPlaceGiveTheSameSolution) {
       BartelsStewartSolve(continuous, s.T, nullptr, Q, true, &P);
       BartelsStewartSolve(continuous, s.T, nullptr, TP, true, &TP);
       EXPECT_EQ(P, TP);
+    }
+}
+
+
+// The symmetric kernels read only the upper triangle of C: NaN below the diagonal must not
+// reach the solution (the factor-based transformation leaves garbage there).
+TEST(Triangular, SymmetricKernelsReadOnlyTheUpperTriangle) {
+  for (bool continuous : {true, false})
+    for (int n : {5, 33, 100}) {
+      const Matrix T = continuous ? RandomQuasiTriangular(n, 70)
+                                  : SchurOf(test::RandomStableDiscrete(n, 70, 0.8));
+      const Matrix C0 = test::RandomPsd(n, n, 71);
+      Matrix X = C0, Y = C0;
+      for (int j = 0; j < n; ++j)
+        for (int i = j + 1; i < n; ++i) Y(i, j) = std::numeric_limits<double>::quiet_NaN();
+      if (continuous) {
+        SolveLyapunovTriangular(T, X, true);
+        SolveLyapunovTriangular(T, Y, true);
+      } else {
+        SolveSteinTriangular(T, X, true);
+        SolveSteinTriangular(T, Y, true);
+      }
+      ASSERT_TRUE(Y.allFinite()) << n;
+      EXPECT_EQ(X, Y) << n;
+    }
+}
+
+// Upper Cholesky factor R of Q + shift I, the way LyapunovSolver's PSD test leaves it.
+Matrix ShiftedFactor(const Matrix& Q, double shift) {
+  const int n = static_cast<int>(Q.rows());
+  StateSets sets(n);
+  for (int i = 1; i < n; ++i) sets.Unite(0, i);
+  Matrix R;
+  bool factored = false;
+  EXPECT_TRUE(ShiftedCholeskyByComponents(Q, &sets, shift, &R, &factored));
+  EXPECT_TRUE(factored);
+  return R;
+}
+
+double RelativeResidual(bool continuous, const Matrix& A, const Matrix& Q, const Matrix& P) {
+  const Matrix R = continuous ? Matrix(A * P + P * A.transpose() + Q)
+                              : Matrix(A * P * A.transpose() - P + Q);
+  return R.norm() / (A.norm() * A.norm() * P.norm() + P.norm() + Q.norm());
+}
+
+// The factor-based transformations (C from the Cholesky factor of Q + shift I, P from that of
+// X + shift I): the same solution as the general route to rounding, for full-rank and
+// rank-deficient PSD Q, with the factor in its own matrix, in the workspace itself, and with P
+// overwriting Q.
+TEST(BartelsStewart, FactorHintsGiveTheSameSolution) {
+  for (bool continuous : {true, false})
+    for (int n : {3, 40, 300})
+      for (int rank : {n, std::max(1, n / 3)}) {
+        const Matrix A = continuous ? test::RandomStableContinuous(n, 80)
+                                    : test::RandomStableDiscrete(n, 80, 0.8);
+        RealSchurForm s;
+        std::string error;
+        ASSERT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+        const Matrix Q = test::RandomPsd(n, rank, 81);
+        const double shift = 64.0 * n * std::numeric_limits<double>::epsilon() *
+                             Q.cwiseAbs().colwise().sum().maxCoeff();
+        Matrix plain;
+        BartelsStewartSolve(continuous, s.T, &s.U, Q, true, &plain);
+        const double scale = plain.norm();
+
+        // Factor in a matrix of its own.
+        const Matrix R = ShiftedFactor(Q, shift);
+        BartelsStewartHints hints;
+        hints.q_factor = &R;
+        hints.q_shift = shift;
+        hints.solution_psd = true;
+        Matrix P, work;
+        BartelsStewartSolve(continuous, s.T, &s.U, Q, true, &P, &work, hints);
+        EXPECT_EQ(P, P.transpose());
+        EXPECT_LE((P - plain).norm(), 1e-11 * scale) << n << " rank " << rank;
+        EXPECT_LE(RelativeResidual(continuous, A, Q, P), 1e-13) << n << " rank " << rank;
+        // P is a covariance: its Cholesky factor with a rounding-level shift exists.
+        Eigen::LLT<Matrix> llt(P + 1e-12 * scale * Matrix::Identity(n, n));
+        EXPECT_EQ(llt.info(), Eigen::Success) << n << " rank " << rank;
+
+        // Factor in the workspace (consumed), P overwriting Q.
+        Matrix work2 = R, QP = Q;
+        BartelsStewartHints in_work = hints;
+        in_work.q_factor = &work2;
+        BartelsStewartSolve(continuous, s.T, &s.U, QP, true, &QP, &work2, in_work);
+        EXPECT_EQ(QP, P) << n << " rank " << rank;
+      }
+}
+
+// solution_psd is only a hint: for an indefinite Q (indefinite P) the Cholesky factorization of
+// X fails and the general route gives exactly the hint-free answer.
+TEST(BartelsStewart, WrongPsdHintFallsBackToTheGeneralRoute) {
+  for (bool continuous : {true, false})
+    for (int n : {4, 60, 200}) {
+      const Matrix A = continuous ? test::RandomStableContinuous(n, 90)
+                                  : test::RandomStableDiscrete(n, 90, 0.8);
+      RealSchurForm s;
+      std::string error;
+      ASSERT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+      Matrix Q = test::RandomPsd(n, n, 91);
+      Q.diagonal().array() -= 2.0 * Q.diagonal().maxCoeff();  // clearly indefinite
+      Matrix plain, P, work;
+      BartelsStewartSolve(continuous, s.T, &s.U, Q, true, &plain);
+      BartelsStewartHints hints;
+      hints.solution_psd = true;
+      BartelsStewartSolve(continuous, s.T, &s.U, Q, true, &P, &work, hints);
+      EXPECT_EQ(P, plain) << n;
+      EXPECT_LE(RelativeResidual(continuous, A, Q, P), 1e-13) << n;
     }
 }
 

@@ -301,8 +301,9 @@ double Seconds(Clock::time_point since) {
 // read from the upper triangle; a column that touches the connected prefix 0..c-1 joins it at
 // its first nonzero, so a dense Q costs O(n) per column before the Cholesky. A component is
 // factorized in `work` (the whole of Q when it is connected: one copy and one dpotrf).
-bool PsdByComponents(const Matrix& Q, double delta, Matrix* work) {
+bool PsdByComponents(const Matrix& Q, double delta, Matrix* work, bool* work_is_factor) {
   const int n = static_cast<int>(Q.rows());
+  *work_is_factor = false;
   if (n == 0) return true;
   internal::StateSets sets(n);
   int prefix = 1;  // states 0 .. prefix-1 are known to be one component
@@ -317,7 +318,7 @@ bool PsdByComponents(const Matrix& Q, double delta, Matrix* work) {
       }
     }
   }
-  return internal::ShiftedCholeskyByComponents(Q, &sets, delta, work);
+  return internal::ShiftedCholeskyByComponents(Q, &sets, delta, work, work_is_factor);
 }
 
 bool IsUpperTriangular(const Matrix& A) {
@@ -344,6 +345,8 @@ struct LyapunovSolver::Impl {
   // The one n x n workspace of a dense solve (PSD test, transformations, residual), kept
   // between solve() calls: fresh buffers cost first-touch page faults.
   Matrix work;
+  // What the solve in progress knows about Q and P (set around the main SolveCore call only).
+  internal::BartelsStewartHints bs_hints;
   bool have_schur_vectors = false;
   bool triangular_input = false;  // A already upper triangular: T = A, U = I
   internal::RealSchurForm schur;
@@ -588,7 +591,8 @@ SolveStatus LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix&
     case LyapunovMethod::kBartelsStewart: {
       if (!EnsureSchurVectors(message)) return SolveStatus::kNumericalFailure;
       const Matrix* U = triangular_input ? nullptr : &schur.U;
-      internal::BartelsStewartSolve(IsContinuous(), schur.T, U, Qhat, symmetric, P, &work);
+      internal::BartelsStewartSolve(IsContinuous(), schur.T, U, Qhat, symmetric, P, &work,
+                                    bs_hints);
       return SolveStatus::kSuccess;
     }
     case LyapunovMethod::kHammarling: {
@@ -801,12 +805,13 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   // info() flags zero pivots. Done per connected component of Q's graph (the same answer: Q is
   // block diagonal after a permutation), so a sparse Q costs no O(n^3).
   bool q_psd = false;
+  bool q_factored = false;  // work holds R, R^T R = Q + delta I
+  double delta = 0.0;
   if (symmetric) {
     // (Eigen's maxCoeff() asserts on an empty matrix: n = 0 is a valid, trivially PSD problem.)
     const double q_norm1 = n == 0 ? 0.0 : Q.cwiseAbs().colwise().sum().maxCoeff();
-    const double delta = 64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() *
-                         q_norm1;
-    q_psd = n == 0 || PsdByComponents(Q, delta, &work);
+    delta = 64.0 * std::max<Index>(n, 1) * std::numeric_limits<double>::epsilon() * q_norm1;
+    q_psd = n == 0 || PsdByComponents(Q, delta, &work, &q_factored);
   }
   summary.is_covariance = summary.stable && symmetric && q_psd;
   if (symmetric && !q_psd)
@@ -816,8 +821,18 @@ SolveStatus LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMeth
   const Matrix& Qhat = generalized ? (qhat_storage = TransformQ(Q)) : Q;
   std::string message;
   int iterations = 0;
+  // The PSD test's Cholesky factor of Q makes the forward transformation cheaper; a covariance
+  // solution makes the back-transformation cheaper (internal/bartels_stewart.hpp). Only for
+  // this solve: refinement corrections are indefinite.
+  bs_hints = {};
+  if (q_factored && !generalized) {
+    bs_hints.q_factor = &work;
+    bs_hints.q_shift = delta;
+  }
+  bs_hints.solution_psd = summary.is_covariance;
   const SolveStatus st = SolveCore(summary.method, Qhat, symmetric, P, &iterations,
                                    &summary.warnings, &message);
+  bs_hints = {};
   summary.iterations = iterations;
   if (st != SolveStatus::kSuccess) {
     summary.seconds = compute_seconds + Seconds(start);

@@ -40,8 +40,10 @@ bool CholeskySucceeds(double* S, int k) {
 
 }  // namespace
 
-bool ShiftedCholeskyByComponents(const Matrix& Q, StateSets* sets, double delta, Matrix* work) {
+bool ShiftedCholeskyByComponents(const Matrix& Q, StateSets* sets, double delta, Matrix* work,
+                                 bool* work_is_factor) {
   const int n = static_cast<int>(Q.rows());
+  if (work_is_factor) *work_is_factor = false;
   if (n == 0) return true;
   // Members grouped by root (counting sort, ascending within a set).
   std::vector<int> count(n + 1, 0), root(n);
@@ -50,7 +52,9 @@ bool ShiftedCholeskyByComponents(const Matrix& Q, StateSets* sets, double delta,
     ResizeUninitialized(work, n, n);
     *work = Q;
     work->diagonal().array() += delta;
-    return CholeskySucceeds(work->data(), n);
+    const bool ok = CholeskySucceeds(work->data(), n);
+    if (work_is_factor) *work_is_factor = ok;
+    return ok;
   }
   for (int i = 0; i < n; ++i) count[i + 1] += count[i];
   std::vector<int> members(n), fill(count.begin(), count.end() - 1);

@@ -78,8 +78,10 @@ inline Index BlockStartEndingAt(const ConstMatrixRef& T, Index end) {
 
 // Solves the k x k system K x = r (k <= 4) by Gaussian elimination with complete pivoting.
 // Tiny pivots are replaced by smin, as LAPACK's dlasy2 does, so a (near) singular block gives a
-// large but finite answer instead of Inf/NaN; uniqueness is checked before any solve.
-void SolveSmall(int k, double K[4][4], double r[4], double x[4]) {
+// large but finite answer instead of Inf/NaN; uniqueness is checked before any solve. k is a
+// template argument: the loops unroll (this runs once per 1x1/2x2 block pair, n^2 / 4 times).
+template <int k>
+inline void SolveSmall(double (&K)[4][4], double (&r)[4], double (&x)[4]) {
   int col_perm[4] = {0, 1, 2, 3};
   double scale = 0.0;
   for (int i = 0; i < k; ++i)
@@ -116,95 +118,147 @@ void SolveSmall(int k, double K[4][4], double r[4], double x[4]) {
   for (int i = 0; i < k; ++i) x[col_perm[i]] = y[i];
 }
 
-// Tiny block equation on a p x q block (p, q in {1, 2}):
+// Tiny block equation on a p x q block (p, q in {1, 2}, template arguments):
 //   stein == false:  a X + X b^T = R     stein == true:  a X b^T - X = R
-// a is p x p, b is q x q (blocks of T1 and T2). R is overwritten by X.
-template <typename BlockA, typename BlockB, typename BlockR>
-void SolveTinyBlock(const BlockA& a, const BlockB& b, BlockR&& R, bool stein) {
-  const int p = static_cast<int>(a.rows());
-  const int q = static_cast<int>(b.rows());
-  const int k = p * q;
+// a is p x p (leading dimension la), b is q x q (lb), R p x q (lr), overwritten by X.
+template <int p, int q>
+inline void SolveTinyBlock(const double* a, Index la, const double* b, Index lb, double* R,
+                           Index lr, bool stein) {
+  constexpr int k = p * q;
   double K[4][4] = {};
-  double r[4], x[4];
+  double r[4] = {}, x[4] = {};
   // vec(X) is column-major: index (i, j) -> i + p j.
   for (int j = 0; j < q; ++j)
     for (int i = 0; i < p; ++i) {
       const int row = i + p * j;
-      r[row] = R(i, j);
+      r[row] = R[i + j * lr];
       for (int l = 0; l < q; ++l)
         for (int m = 0; m < p; ++m) {
           const int col = m + p * l;
-          double v;
-          if (stein) {
-            v = a(i, m) * b(j, l) - (row == col ? 1.0 : 0.0);
-          } else {
-            v = (j == l ? a(i, m) : 0.0) + (i == m ? b(j, l) : 0.0);
-          }
-          K[row][col] = v;
+          const double aim = a[i + m * la], bjl = b[j + l * lb];
+          K[row][col] = stein ? aim * bjl - (row == col ? 1.0 : 0.0)
+                              : (j == l ? aim : 0.0) + (i == m ? bjl : 0.0);
         }
     }
-  SolveSmall(k, K, r, x);
+  SolveSmall<k>(K, r, x);
   for (int j = 0; j < q; ++j)
-    for (int i = 0; i < p; ++i) R(i, j) = x[i + p * j];
+    for (int i = 0; i < p; ++i) R[i + j * lr] = x[i + p * j];
+}
+
+inline void SolveTinyBlock(Index p, Index q, const double* a, Index la, const double* b,
+                           Index lb, double* R, Index lr, bool stein) {
+  if (p == 1) {
+    if (q == 1) SolveTinyBlock<1, 1>(a, la, b, lb, R, lr, stein);
+    else SolveTinyBlock<1, 2>(a, la, b, lb, R, lr, stein);
+  } else {
+    if (q == 1) SolveTinyBlock<2, 1>(a, la, b, lb, R, lr, stein);
+    else SolveTinyBlock<2, 2>(a, la, b, lb, R, lr, stein);
+  }
+}
+
+// dst[0..len) -= x0 * s0[..] (+ x1 * s1[..]): the column updates of the base cases, on
+// contiguous columns (what lets the compiler vectorize them).
+inline void SubtractColumns(double* __restrict dst, Index len, const double* __restrict s0,
+                            double x0, const double* __restrict s1, double x1, bool two) {
+  if (two) {
+    for (Index t = 0; t < len; ++t) dst[t] -= x0 * s0[t] + x1 * s1[t];
+  } else {
+    for (Index t = 0; t < len; ++t) dst[t] -= x0 * s0[t];
+  }
 }
 
 // ---- Base cases: column-block substitution -------------------------------------------------
-// Products here are tiny (at most 32 x 32 by 2): lazyProduct keeps them inline instead of
-// paying a BLAS call each (thousands of calls per solve at n = 1000).
+// Column-oriented: once a p x q block X(I, J) is solved, its contribution is subtracted from
+// the rows above it (columns of T1, contiguous) and, once a column block is done, from the
+// columns left of it (columns of X, contiguous). The same flops as the row-oriented dot
+// products, on unit-stride data.
 
 // T1 X + X T2^T = C.
 void SylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
   const Index m = T1.rows(), n = T2.rows();
+  const double* t1 = T1.data();
+  const double* t2 = T2.data();
+  double* c = C.data();
+  const Index l1 = T1.outerStride(), l2 = T2.outerStride(), lc = C.outerStride();
   Index jend = n;
   while (jend > 0) {
     const Index j = BlockStartEndingAt(T2, jend);
     const Index q = jend - j;
-    // Columns right of this block are solved: C_J -= X_{:, jend:} * T2(J, jend:)^T.
-    if (jend < n)
-      C.middleCols(j, q).noalias() -=
-          C.rightCols(n - jend).lazyProduct(T2.block(j, jend, q, n - jend).transpose());
+    // T1 X_J + X_J b^T = C_J; the columns right of J are already subtracted.
     Index iend = m;
     while (iend > 0) {
       const Index i = BlockStartEndingAt(T1, iend);
       const Index p = iend - i;
-      if (iend < m)
-        C.block(i, j, p, q).noalias() -=
-            T1.block(i, iend, p, m - iend).lazyProduct(C.block(iend, j, m - iend, q));
-      SolveTinyBlock(T1.block(i, i, p, p), T2.block(j, j, q, q), C.block(i, j, p, q), false);
+      SolveTinyBlock(p, q, t1 + i + i * l1, l1, t2 + j + j * l2, l2, c + i + j * lc, lc, false);
+      // C(0:i, J) -= T1(0:i, I) X(I, J)
+      for (Index cc = 0; cc < q; ++cc) {
+        double* col = c + (j + cc) * lc;
+        const double* s0 = t1 + i * l1;
+        SubtractColumns(col, i, s0, col[i], p == 2 ? s0 + l1 : s0, p == 2 ? col[i + 1] : 0.0,
+                        p == 2);
+      }
       iend = i;
     }
+    // C(:, 0:j) -= X_J T2(0:j, J)^T
+    for (Index cc = 0; cc < j; ++cc)
+      SubtractColumns(c + cc * lc, m, c + j * lc, t2[cc + j * l2], c + (j + q - 1) * lc,
+                      q == 2 ? t2[cc + (j + 1) * l2] : 0.0, q == 2);
     jend = j;
   }
 }
 
-// T1 X T2^T - X = C.
+// T1 X T2^T - X = C. With G = T1 X: for block (I, J) the right-hand side is
+// C(I, J) - [T1(I, below I) X(below I, J)] b^T - [T1 X(:, right of J) T2(J, right of J)^T](I, :),
+// the first bracket accumulated in Gj (m x q) as blocks below are solved, the second in W
+// (m x n, W(:, c) = sum over solved columns r of T2(c, r) X(:, r)) and applied as T1 W_J.
 void SteinSylvesterBase(const ConstMatrixRef& T1, const ConstMatrixRef& T2, MatrixRef C) {
   const Index m = T1.rows(), n = T2.rows();
-  Matrix W(m, 2), V(m, 2);
+  const double* t1 = T1.data();
+  const double* t2 = T2.data();
+  double* c = C.data();
+  const Index l1 = T1.outerStride(), l2 = T2.outerStride(), lc = C.outerStride();
+  // Base sizes are at most kBaseSize: fixed buffers on the stack.
+  double W[kBaseSize * kBaseSize] = {};
+  double G[kBaseSize * 2];
   Index jend = n;
   while (jend > 0) {
     const Index j = BlockStartEndingAt(T2, jend);
     const Index q = jend - j;
-    auto b = T2.block(j, j, q, q);
+    const double* b = t2 + j + j * l2;
+    // C_J -= T1 W_J (T1 quasi-upper-triangular: column k has rows 0 .. k+1).
     if (jend < n) {
-      // C_J -= T1 * (X_{:, jend:} T2(J, jend:)^T)
-      W.leftCols(q).noalias() =
-          C.rightCols(n - jend).lazyProduct(T2.block(j, jend, q, n - jend).transpose());
-      C.middleCols(j, q).noalias() -= T1.lazyProduct(W.leftCols(q));
+      for (Index cc = 0; cc < q; ++cc) {
+        double* col = c + (j + cc) * lc;
+        const double* w = W + (j + cc) * m;
+        for (Index k = 0; k < m; ++k)
+          if (w[k] != 0.0)
+            SubtractColumns(col, std::min(k + 2, m), t1 + k * l1, w[k], t1 + k * l1, 0.0, false);
+      }
     }
+    std::fill(G, G + 2 * m, 0.0);
     Index iend = m;
     while (iend > 0) {
       const Index i = BlockStartEndingAt(T1, iend);
       const Index p = iend - i;
-      if (iend < m) {
-        // R_I -= (T1(I, iend:) X(iend:, J)) b^T
-        V.topLeftCorner(p, q).noalias() =
-            T1.block(i, iend, p, m - iend).lazyProduct(C.block(iend, j, m - iend, q));
-        C.block(i, j, p, q).noalias() -= V.topLeftCorner(p, q).lazyProduct(b.transpose());
-      }
-      SolveTinyBlock(T1.block(i, i, p, p), b, C.block(i, j, p, q), true);
+      double* cij = c + i + j * lc;
+      // C(I, J) -= G(I, :) b^T
+      for (Index r = 0; r < p; ++r)
+        for (Index cc = 0; cc < q; ++cc) {
+          double s = 0.0;
+          for (Index l = 0; l < q; ++l) s += G[(i + r) + l * m] * b[cc + l * l2];
+          cij[r + cc * lc] -= s;
+        }
+      SolveTinyBlock(p, q, t1 + i + i * l1, l1, b, l2, cij, lc, true);
+      // G(0:i, :) += T1(0:i, I) X(I, J)  (as a subtraction of the negated block)
+      for (Index cc = 0; cc < q; ++cc)
+        SubtractColumns(G + cc * m, i, t1 + i * l1, -cij[cc * lc], t1 + (i + p - 1) * l1,
+                        p == 2 ? -cij[1 + cc * lc] : 0.0, p == 2);
       iend = i;
     }
+    // W(:, 0:j) += X_J T2(0:j, J)^T
+    for (Index cc = 0; cc < j; ++cc)
+      SubtractColumns(W + cc * m, m, c + j * lc, -t2[cc + j * l2], c + (j + q - 1) * lc,
+                      q == 2 ? -t2[cc + (j + 1) * l2] : 0.0, q == 2);
     jend = j;
   }
 }

@@ -24,7 +24,11 @@ class StateSets {
 /// True iff \f$Q_{gg} + \delta I\f$ is positive definite for every set g of `sets` (the
 /// connected components of Q's graph, for which this is the same as for all of Q): a scalar
 /// test for a single state, one LAPACK Cholesky (dpotrf) per larger set, factorized in *work
-/// (resized as needed; a set of all n states is one copy of Q and one dpotrf).
-bool ShiftedCholeskyByComponents(const Matrix& Q, StateSets* sets, double delta, Matrix* work);
+/// (resized as needed; a set of all n states is one copy of Q and one dpotrf). When that
+/// single-set factorization succeeds, *work_is_factor (if given) is set: *work then holds the
+/// upper Cholesky factor R of \f$Q + \delta I\f$ (\f$R^T R = Q + \delta I\f$; below the
+/// diagonal, Q's own entries), which the caller may reuse.
+bool ShiftedCholeskyByComponents(const Matrix& Q, StateSets* sets, double delta, Matrix* work,
+                                 bool* work_is_factor = nullptr);
 
 }  // namespace covprop::internal
