@@ -509,6 +509,38 @@ TEST(BlockTriangularSparse, EmptyAndScalarProblems) {
 
 // ---- through LyapunovSolver ------------------------------------------------------------------
 
+// auto's shortcut: a state whose row and column are full makes A's graph strongly connected
+// (one block), so auto goes dense without the block analysis. The same block-triangular A
+// without that row is solved by blocks; with it, densely; both solutions are right.
+TEST(BlockTriangularSolve, AutoGoesDenseForAStronglyConnectedA) {
+  for (EquationKind kind : {kC, kD}) {
+    const int nb = 6, b = 8, n = nb * b;
+    Matrix A = Matrix::Zero(n, n);
+    for (int k = 0; k < nb; ++k) {
+      A.block(k * b, k * b, b, b) = kind == kC ? test::RandomStableContinuous(b, 200 + k)
+                                               : test::RandomStableDiscrete(b, 200 + k, 0.7);
+      for (int l = 0; l < k; ++l)
+        A.block(k * b, l * b, b, b) = 0.05 * test::RandomNormal(b, b, 300 + 10 * k + l);
+    }
+    const Matrix Q = test::RandomPsd(n, n, 400);
+    LyapunovOptions o;  // auto
+    Matrix P;
+    LyapunovSummary s = SolveLyapunov(kind, A, Q, &P, o);
+    ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+    EXPECT_EQ(s.method, LyapunovMethod::kBlockTriangular);
+    EXPECT_LT(RelDiff(P, Dense(kind, A, Q)), 1e-10);
+    // Row 0 full as well (column 0 already is): one strongly connected block.
+    Matrix B = A;
+    for (int j = 1; j < n; ++j) B(0, j) = 0.01 * std::cos(1.0 + j);
+    ASSERT_TRUE((B.col(0).array() != 0.0).all());
+    s = SolveLyapunov(kind, B, Q, &P, o);
+    ASSERT_EQ(s.status, SolveStatus::kSuccess) << s.message;
+    EXPECT_EQ(s.method, LyapunovMethod::kBartelsStewart);
+    EXPECT_LT(s.relative_residual, 1e-14);
+    EXPECT_LT(RelDiff(P, Dense(kind, B, Q)), 1e-10);
+  }
+}
+
 TEST(BlockTriangularSolve, LyapunovSolverMethodAndAuto) {
   LyapunovMethod m;
   ASSERT_TRUE(FromString("block-triangular", &m));

@@ -321,6 +321,20 @@ bool PsdByComponents(const Matrix& Q, double delta, Matrix* work, bool* work_is_
   return internal::ShiftedCholeskyByComponents(Q, &sets, delta, work, work_is_factor);
 }
 
+// True when some state's row and column have no zero off the diagonal: that state reaches and
+// is reached by every other, so A's graph is strongly connected (one block of the
+// block-triangular form). A sufficient test only, O(n) per state tried (first, middle, last).
+bool VisiblyOneBlock(const Matrix& A) {
+  const Index n = A.rows();
+  if (n < 2) return true;
+  const auto full = [&](Index s) {
+    for (Index i = 0; i < n; ++i)
+      if (i != s && (A(i, s) == 0.0 || A(s, i) == 0.0)) return false;
+    return true;
+  };
+  return full(0) || full(n / 2) || full(n - 1);
+}
+
 bool IsUpperTriangular(const Matrix& A) {
   for (Index j = 0; j < A.cols(); ++j)
     for (Index i = j + 1; i < A.rows(); ++i)
@@ -433,7 +447,12 @@ void LyapunovSolver::Impl::Analyze() {
   std::string error;
   // Block-triangular structure (BTF): the auto rule of docs/block-triangular.md.
   bool use_blocks = false;
-  if (!generalized && (options.method == LyapunovMethod::kAuto ||
+  // auto skips the analysis where it cannot pay: below the size where blocks are used, and for
+  // an A whose graph is visibly one strongly connected block (a dense A: the scan into nonzero
+  // lists and the sparse copy cost about 100 ms at n = 1000).
+  const bool auto_may_use_blocks = options.method == LyapunovMethod::kAuto &&
+                                   n >= kAutoBlockMinSize && !VisiblyOneBlock(Ahat());
+  if (!generalized && (auto_may_use_blocks ||
                        options.method == LyapunovMethod::kBlockTriangular)) {
     double block_flops = 0.0;
     // One scan of A, kept by the block solver for its factorization below.
