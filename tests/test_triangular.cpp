@@ -13,11 +13,19 @@
 namespace covprop::internal {
 namespace {
 
-Matrix SchurOf(const Matrix& A) {
+RealSchurForm SchurFormOf(const Matrix& A) {
   RealSchurForm s;
   std::string error;
   EXPECT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
-  return s.T;
+  return s;
+}
+
+Matrix SchurOf(const Matrix& A) { return SchurFormOf(A).T; }
+
+// Stable test matrix of either kind (spectral radius 0.8 for the discrete one).
+Matrix StableOfKind(bool continuous, Eigen::Index n, unsigned seed) {
+  return continuous ? test::RandomStableContinuous(n, seed)
+                    : test::RandomStableDiscrete(n, seed, 0.8);
 }
 
 // Quasi-triangular T with complex pairs (continuous-stable spectrum).
@@ -157,11 +165,8 @@ TEST(Triangular, EmptyIsFine) {
 TEST(BartelsStewart, WorkspaceAndInPlaceGiveTheSameSolution) {
   for (bool continuous : {true, false})
     for (int n : {3, 40, 300}) {
-      const Matrix A = continuous ? test::RandomStableContinuous(n, 60)
-                                  : test::RandomStableDiscrete(n, 60, 0.8);
-      RealSchurForm s;
-      std::string error;
-      ASSERT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+      const Matrix A = StableOfKind(continuous, n, 60);
+      const RealSchurForm s = SchurFormOf(A);
       const Matrix Q = test::RandomPsd(n, n, 61);
       for (bool symmetric : {true, false}) {
         const Matrix Qs = symmetric ? Q : Matrix(Q + test::RandomNormal(n, n, 62));
@@ -188,8 +193,7 @@ TEST(BartelsStewart, WorkspaceAndInPlaceGiveTheSameSolution) {
 TEST(Triangular, SymmetricKernelsReadOnlyTheUpperTriangle) {
   for (bool continuous : {true, false})
     for (int n : {5, 33, 100}) {
-      const Matrix T = continuous ? RandomQuasiTriangular(n, 70)
-                                  : SchurOf(test::RandomStableDiscrete(n, 70, 0.8));
+      const Matrix T = SchurOf(StableOfKind(continuous, n, 70));
       const Matrix C0 = test::RandomPsd(n, n, 71);
       Matrix X = C0, Y = C0;
       for (int j = 0; j < n; ++j)
@@ -232,11 +236,8 @@ TEST(BartelsStewart, FactorHintsGiveTheSameSolution) {
   for (bool continuous : {true, false})
     for (int n : {3, 40, 300})
       for (int rank : {n, std::max(1, n / 3)}) {
-        const Matrix A = continuous ? test::RandomStableContinuous(n, 80)
-                                    : test::RandomStableDiscrete(n, 80, 0.8);
-        RealSchurForm s;
-        std::string error;
-        ASSERT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+        const Matrix A = StableOfKind(continuous, n, 80);
+        const RealSchurForm s = SchurFormOf(A);
         const Matrix Q = test::RandomPsd(n, rank, 81);
         const double shift = 64.0 * n * std::numeric_limits<double>::epsilon() *
                              Q.cwiseAbs().colwise().sum().maxCoeff();
@@ -273,11 +274,8 @@ TEST(BartelsStewart, FactorHintsGiveTheSameSolution) {
 TEST(BartelsStewart, WrongPsdHintFallsBackToTheGeneralRoute) {
   for (bool continuous : {true, false})
     for (int n : {4, 60, 200}) {
-      const Matrix A = continuous ? test::RandomStableContinuous(n, 90)
-                                  : test::RandomStableDiscrete(n, 90, 0.8);
-      RealSchurForm s;
-      std::string error;
-      ASSERT_TRUE(ComputeRealSchur(A, &s, &error)) << error;
+      const Matrix A = StableOfKind(continuous, n, 90);
+      const RealSchurForm s = SchurFormOf(A);
       Matrix Q = test::RandomPsd(n, n, 91);
       Q.diagonal().array() -= 2.0 * Q.diagonal().maxCoeff();  // clearly indefinite
       Matrix plain, P, work;
