@@ -21,6 +21,16 @@ option(COVPROP_BUILD_TESTS "Build the GoogleTest suite" ${_covprop_top})
 option(COVPROP_BUILD_BENCHMARKS "Build the Google Benchmark suite" ${_covprop_top})
 option(COVPROP_BUILD_CLI "Build the covprop command-line tool" ON)
 option(COVPROP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+# Eigen, GoogleTest and CLI11 cost each translation unit 3-4 s of parsing; one precompiled header
+# per target kind (library, tests, tool) pays that once. Private to covprop's own targets: the
+# installed package and its consumers never see it. On by default with clang only: GCC 12 saves
+# less (6 % of a full build, clang 2-3 s per file) and, reading libstdc++ from a PCH, no longer
+# treats it as a system header, so its -Warray-bounds false positives in std::string show up.
+set(_covprop_pch_default OFF)
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(_covprop_pch_default ON)
+endif()
+option(COVPROP_PRECOMPILED_HEADERS "Precompile the heavy third-party headers" ${_covprop_pch_default})
 set(COVPROP_SANITIZE "" CACHE STRING
     "Sanitizers for every target, e.g. address,undefined (empty: none)")
 if(COVPROP_SANITIZE)
@@ -54,6 +64,10 @@ target_link_libraries(covprop
 # (slower, non-BLAS) instantiations picked by the linker for the library's code too (ODR).
 target_compile_definitions(covprop PUBLIC EIGEN_USE_BLAS)
 target_compile_options(covprop PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+if(COVPROP_PRECOMPILED_HEADERS)
+  target_precompile_headers(covprop PRIVATE
+    <algorithm> <cmath> <limits> <stdexcept> <string> <vector> <Eigen/Dense>)
+endif()
 add_subdirectory(core)
 add_subdirectory(solvers)
 

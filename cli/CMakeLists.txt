@@ -8,5 +8,9 @@ set_target_properties(covprop_cli PROPERTIES OUTPUT_NAME covprop)
 target_link_libraries(covprop_cli PRIVATE covprop::covprop CLI11::CLI11)
 target_compile_definitions(covprop_cli PRIVATE COVPROP_VERSION="${PROJECT_VERSION}")
 target_compile_options(covprop_cli PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+if(COVPROP_PRECOMPILED_HEADERS)
+  target_precompile_headers(covprop_cli PRIVATE
+    <cmath> <cstdio> <iostream> <memory> <string> <vector> <CLI/CLI.hpp> <Eigen/Dense>)
+endif()
 
 # Installed by cmake/CovpropInstall.cmake (bin/covprop).

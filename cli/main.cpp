@@ -49,7 +49,11 @@ void WriteRaw(const char* text) {
 }
 
 void OnInterrupt(int) {
-  if (g_interrupts++ == 0) {
+  // A read and a write, not ++ (deprecated on volatile in C++20). SIGINT and SIGTERM are
+  // blocked while this runs (InstallInterruptHandlers), so no count is lost between them.
+  const sig_atomic_t earlier = g_interrupts;
+  g_interrupts = earlier + 1;
+  if (earlier == 0) {
     covprop::RequestCancellation();
     ::alarm(kInterruptGraceSeconds);
     return;
@@ -66,6 +70,8 @@ void OnGraceExpired(int) {
 void InstallInterruptHandlers() {
   struct sigaction action {};
   sigemptyset(&action.sa_mask);
+  sigaddset(&action.sa_mask, SIGINT);
+  sigaddset(&action.sa_mask, SIGTERM);
   action.sa_flags = SA_RESTART;  // reads and writes in progress continue; loops poll the flag
   action.sa_handler = &OnInterrupt;
   ::sigaction(SIGINT, &action, nullptr);

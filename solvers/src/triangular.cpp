@@ -66,10 +66,6 @@ Index SplitPoint(const ConstMatrixRef& T) {
   return mid;
 }
 
-inline int BlockSize(const ConstMatrixRef& T, Index i) {
-  return (i + 1 < T.rows() && T(i + 1, i) != 0.0) ? 2 : 1;
-}
-
 // Start of the diagonal block that ends at row `end` (exclusive).
 inline Index BlockStartEndingAt(const ConstMatrixRef& T, Index end) {
   if (end >= 2 && T(end - 1, end - 2) != 0.0) return end - 2;
