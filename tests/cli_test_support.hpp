@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -28,6 +30,7 @@ struct RunResult {
   int code = -1;  // exit status; -signal when killed by a signal
   std::string out;
   std::string err;
+  double seconds = 0.0;  // wall-clock time of the run, measured here
 };
 
 inline std::string ReadText(const fs::path& path) {
@@ -69,6 +72,13 @@ inline double JsonNumber(const std::string& json, const std::string& key) {
   return end == begin ? std::nan("") : v;
 }
 
+// A time the tool reports (JSON "seconds", ...) is a duration inside the run that printed it:
+// between 0 and the wall-clock time the test measured around the whole process.
+inline void ExpectReportedTimeWithin(double reported, double wall_seconds, const char* key) {
+  EXPECT_TRUE(reported >= 0.0 && reported <= wall_seconds)
+      << key << " = " << reported << " s, but the whole run took " << wall_seconds << " s";
+}
+
 // A diagnostic is exactly one line, "covprop: ...".
 inline void ExpectOneErrorLine(const RunResult& r) {
   EXPECT_EQ(LineCount(r.err), 1) << "stderr: " << r.err;
@@ -96,12 +106,65 @@ inline pid_t SpawnCovprop(const std::vector<std::string>& args, const std::strin
     ::dup2(in, 0);
     ::dup2(out, 1);
     ::dup2(err, 2);
+    // SIGINT as a fresh process has it, whatever the test runner's disposition and mask (a
+    // background job may have it ignored or blocked, and both survive exec).
+    ::signal(SIGINT, SIG_DFL);
+    sigset_t unblock;
+    sigemptyset(&unblock);
+    sigaddset(&unblock, SIGINT);
+    ::sigprocmask(SIG_UNBLOCK, &unblock, nullptr);
     if (in_child) in_child();
     ::execv(argv[0], argv.data());
     ::_exit(127);
   }
   EXPECT_GT(pid, 0) << "fork failed";
   return pid;
+}
+
+// Signal state of a running process from /proc/PID/status (Linux): SIGINT's bit in the
+// caught (SigCgt) and pending (SigPnd, ShdPnd) masks. What the interrupt tests wait on instead
+// of sleeping: a handler that is installed, a signal that was delivered.
+struct SigintState {
+  bool readable = false;  // the file was read and the process is not a zombie
+  bool caught = false;    // a SIGINT handler is installed
+  bool pending = false;   // a SIGINT was sent and not yet delivered
+};
+
+inline SigintState ReadSigintState(pid_t pid) {
+  SigintState s;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  if (!in) return s;
+  const unsigned long long bit = 1ULL << (SIGINT - 1);
+  bool have_caught = false, zombie = false;
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const std::string key = line.substr(0, colon);
+    const std::string value = line.substr(colon + 1);
+    if (key == "State") zombie = value.find('Z') != std::string::npos;
+    if (key != "SigCgt" && key != "SigPnd" && key != "ShdPnd") continue;
+    const unsigned long long mask = std::strtoull(value.c_str(), nullptr, 16);
+    if (key == "SigCgt") {
+      s.caught = (mask & bit) != 0;
+      have_caught = true;
+    } else if (mask & bit) {
+      s.pending = true;
+    }
+  }
+  s.readable = have_caught && !zombie;
+  return s;
+}
+
+// True when this system shows signal masks in /proc (the interrupt tests need them).
+inline bool HaveProcSignalState() { return ReadSigintState(::getpid()).readable; }
+
+// Whether the next SIGINT (the `sent`-th before it) may be sent now: covprop has installed its
+// handler, and every earlier SIGINT has been delivered (standard signals do not queue: two
+// sent before the first is delivered would be one).
+inline bool ReadyForSigint(pid_t pid, int sent) {
+  const SigintState s = ReadSigintState(pid);
+  return s.readable && s.caught && (sent == 0 || !s.pending);
 }
 #endif
 
@@ -111,10 +174,12 @@ inline RunResult RunCovprop(const fs::path& dir, const std::vector<std::string>&
 #ifdef COVPROP_CLI_PATH
   const std::string out_path = (dir / "stdout.txt").string();
   const std::string err_path = (dir / "stderr.txt").string();
+  const auto start = std::chrono::steady_clock::now();
   const pid_t pid = SpawnCovprop(args, out_path, err_path);
   if (pid <= 0) return r;
   int status = 0;
   ::waitpid(pid, &status, 0);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
   EXPECT_GE(r.code, 0) << "covprop was killed by signal " << -r.code;
   r.out = ReadText(out_path);

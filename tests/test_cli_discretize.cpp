@@ -89,7 +89,7 @@ TEST_F(CliDiscretizeTest, DoubleIntegratorClosedFormWithJson) {
   EXPECT_TRUE(Contains(r.out, "\"method\": \"van-loan\""));
   EXPECT_TRUE(Contains(r.out, "\"warnings\": []"));
   EXPECT_EQ(JsonNumber(r.out, "iterations"), 0);
-  EXPECT_GE(JsonNumber(r.out, "seconds"), 0);
+  test::ExpectReportedTimeWithin(JsonNumber(r.out, "seconds"), r.seconds, "seconds");
   const double res = JsonNumber(r.out, "relative_residual");
   EXPECT_GE(res, 0);
   EXPECT_LT(res, 1e-14);
@@ -259,8 +259,9 @@ TEST_F(CliDiscretizeTest, PropagateEqualsDirectLoop) {
   EXPECT_TRUE(Contains(r.out, "\"method\": "));
   EXPECT_TRUE(Contains(r.out, "\"warnings\": []"));
   EXPECT_EQ(JsonNumber(r.out, "relative_residual"), 0.0);  // asymmetry of an exactly symmetric P
-  EXPECT_GE(JsonNumber(r.out, "seconds"), 0);
-  EXPECT_GE(JsonNumber(r.out, "seconds_per_step"), 0);
+  const double seconds = JsonNumber(r.out, "seconds");
+  test::ExpectReportedTimeWithin(seconds, r.seconds, "seconds");
+  EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 25, seconds, 1e-12 * (1 + seconds));
   EXPECT_FALSE(std::isnan(JsonNumber(r.out, "iterations")));
 }
 

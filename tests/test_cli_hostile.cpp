@@ -11,6 +11,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -59,6 +60,7 @@ struct GuardedResult {
   int code = -1;           // exit status when it exited
   int signal = 0;          // the signal that killed it, 0 when it exited
   bool timed_out = false;  // killed by the deadline
+  int interrupts_sent = 0;
   std::string out;
   std::string err;
 };
@@ -73,10 +75,12 @@ void LimitChild() {
 }
 
 // Runs covprop with `args` in `dir`: stdin /dev/null, stdout/stderr captured, one BLAS thread,
-// an address-space limit (not under ASan), killed at the deadline. With `interrupt_after` > 0
-// it gets SIGINT that many seconds after the start (`interrupts` times, 0.2 s apart).
+// an address-space limit (not under ASan), killed at the deadline. With `interrupts` > 0 it gets
+// that many SIGINTs, without any sleep deciding when: the first once covprop has installed its
+// handler and `ready` (if given) says the run is where the test wants it, each further one
+// once the previous was delivered (test::ReadyForSigint).
 GuardedResult RunGuarded(const fs::path& dir, const std::vector<std::string>& args,
-                         double interrupt_after = 0.0, int interrupts = 1) {
+                         int interrupts = 0, const std::function<bool()>& ready = {}) {
   GuardedResult r;
 #ifdef COVPROP_CLI_PATH
   const std::string out_path = (dir / "guarded_stdout.txt").string();
@@ -85,23 +89,24 @@ GuardedResult RunGuarded(const fs::path& dir, const std::vector<std::string>& ar
   if (pid <= 0) return r;
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
-  int sent = 0;
   int status = 0;
+  bool ready_seen = !ready;
   while (true) {
     const pid_t done = ::waitpid(pid, &status, WNOHANG);
     if (done == pid) break;
-    const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-    if (interrupt_after > 0 && sent < interrupts && elapsed >= interrupt_after + 0.2 * sent) {
+    if (r.interrupts_sent < interrupts && (ready_seen || (ready_seen = ready())) &&
+        test::ReadyForSigint(pid, r.interrupts_sent)) {
       ::kill(pid, SIGINT);
-      ++sent;
+      ++r.interrupts_sent;
     }
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
     if (elapsed > kRunDeadlineSeconds) {
       ::kill(pid, SIGKILL);
       ::waitpid(pid, &status, 0);
       r.timed_out = true;
       break;
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   if (WIFEXITED(status)) r.code = WEXITSTATUS(status);
   if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
@@ -112,8 +117,8 @@ GuardedResult RunGuarded(const fs::path& dir, const std::vector<std::string>& ar
 #else
   (void)dir;
   (void)args;
-  (void)interrupt_after;
   (void)interrupts;
+  (void)ready;
 #endif
   return r;
 }
@@ -502,35 +507,97 @@ TEST_F(CliHostileTest, EveryModelCommandRefusesBadModelFiles) {
 
 // ------------------------------------------------------------------------------- SIGINT
 
-TEST_F(CliHostileTest, SigintStopsLongPropagationWithoutOutput) {
+// The interrupt tests never sleep to guess when covprop is ready: they wait until it has
+// installed its SIGINT handler (and, below, until it is blocked reading its input), read from
+// /proc/PID/status, so the signal always meets the path the test is about.
+class CliInterruptTest : public CliHostileTest {
+ protected:
+  void SetUp() override {
+    CliHostileTest::SetUp();
+    if (IsSkipped()) return;
+#ifdef COVPROP_CLI_PATH
+    if (!test::HaveProcSignalState())
+      GTEST_SKIP() << "needs /proc/PID/status signal masks to know when covprop catches SIGINT";
+#endif
+  }
+
+  // A named pipe for Phi that nothing is written to: covprop blocks reading it, a run that
+  // cannot stop on the cancellation flag. `ready` (for RunGuarded) is true once covprop has
+  // opened it; the write end then stays open (so the read blocks, not ends) until TearDown.
+  std::string BlockingInput() {
+    const std::string fifo = PathOf("blocking_phi.mtx");
+    if (::mkfifo(fifo.c_str(), 0600) != 0) ADD_FAILURE() << "mkfifo " << fifo << " failed";
+    return fifo;
+  }
+  std::function<bool()> OpenedBy(const std::string& fifo) {
+    return [this, fifo] {
+      if (writer_ < 0) writer_ = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);  // ENXIO: no reader yet
+      return writer_ >= 0;
+    };
+  }
+  void TearDown() override {
+    if (writer_ >= 0) ::close(writer_);
+    writer_ = -1;
+    CliHostileTest::TearDown();
+  }
+
+  int writer_ = -1;
+};
+
+TEST_F(CliInterruptTest, SigintStopsLongPropagationWithoutOutput) {
   const std::string existing = MakeSentinel();
   const std::vector<std::string> args = {"propagate", good_phi_, good_q_, good_p_, "--steps",
                                          "1000000000000", "-o", PathOf("out.mtx"), "--json"};
-  // Started, then interrupted once it is surely running (handlers are installed at start-up).
-  const double after = kSanitized ? 2.0 : 1.0;
-  GuardedResult r = RunGuarded(dir_, args, after);
+  // 10^12 steps never finish: one SIGINT, wherever it meets the run once the handler is in,
+  // stops it through the cancellation flag (kCancelled), not the grace-period exit.
+  GuardedResult r = RunGuarded(dir_, args, 1);
+  EXPECT_EQ(r.interrupts_sent, 1);
   EXPECT_FALSE(r.timed_out) << "SIGINT did not stop the run";
   EXPECT_EQ(r.signal, 0) << "died of signal " << r.signal << " instead of stopping";
   EXPECT_EQ(r.code, 130) << r.err;
-  EXPECT_TRUE(Contains(r.err, "interrupted")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "interrupted: stopped before writing any result")) << r.err;
+  EXPECT_FALSE(Contains(r.err, "did not stop in time")) << r.err;
   EXPECT_FALSE(fs::exists(PathOf("out.mtx")));
   ExpectNoOutputs(args);
 
   // Same with an existing result file: it survives.
   std::vector<std::string> over = args;
   over[7] = existing;
-  r = RunGuarded(dir_, over, after);
+  r = RunGuarded(dir_, over, 1);
+  EXPECT_EQ(r.interrupts_sent, 1);
   EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_TRUE(Contains(r.err, "interrupted: stopped before writing any result")) << r.err;
   ExpectSentinelUntouched(over);
 }
 
-TEST_F(CliHostileTest, SecondSigintQuitsAtOnce) {
-  const std::vector<std::string> args = {"propagate", good_phi_, good_q_, good_p_, "--steps",
-                                         "1000000000000", "-o", PathOf("out.mtx")};
-  const GuardedResult r = RunGuarded(dir_, args, kSanitized ? 2.0 : 1.0, 2);
+TEST_F(CliInterruptTest, SecondSigintQuitsAtOnce) {
+  // Blocked reading Phi, the run cannot react to the first SIGINT; the second (sent once the
+  // first was delivered) ends the process at once.
+  const std::string fifo = BlockingInput();
+  const std::vector<std::string> args = {"propagate", fifo, good_q_, good_p_, "--steps", "10",
+                                         "-o", PathOf("out.mtx")};
+  const GuardedResult r = RunGuarded(dir_, args, 2, OpenedBy(fifo));
+  EXPECT_EQ(r.interrupts_sent, 2);
   EXPECT_FALSE(r.timed_out);
   EXPECT_EQ(r.signal, 0);
   EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_TRUE(Contains(r.err, "interrupted again: quitting at once")) << r.err;
+  EXPECT_FALSE(Contains(r.err, "did not stop in time")) << r.err;
+  EXPECT_FALSE(fs::exists(PathOf("out.mtx")));
+}
+
+TEST_F(CliInterruptTest, RunThatIgnoresTheFlagEndsAfterTheGracePeriod) {
+  // One SIGINT to a run blocked reading its input: after the grace period the process ends
+  // itself, still with status 130 and no output.
+  const std::string fifo = BlockingInput();
+  const std::vector<std::string> args = {"propagate", fifo, good_q_, good_p_, "--steps", "10",
+                                         "-o", PathOf("out.mtx")};
+  const GuardedResult r = RunGuarded(dir_, args, 1, OpenedBy(fifo));
+  EXPECT_EQ(r.interrupts_sent, 1);
+  EXPECT_FALSE(r.timed_out);
+  EXPECT_EQ(r.signal, 0);
+  EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_TRUE(Contains(r.err, "did not stop in time")) << r.err;
   EXPECT_FALSE(fs::exists(PathOf("out.mtx")));
 }
 

@@ -52,8 +52,9 @@ TEST_F(CliPropagateTest, BlockKernelGivesTheDenseResult) {
   EXPECT_EQ(JsonNumber(r.out, "steps"), 40);
   EXPECT_EQ(JsonNumber(r.out, "iterations"), 40);
   EXPECT_EQ(JsonNumber(r.out, "relative_residual"), 0.0);
-  EXPECT_GE(JsonNumber(r.out, "seconds"), 0);
-  EXPECT_GE(JsonNumber(r.out, "seconds_per_step"), 0);
+  const double seconds = JsonNumber(r.out, "seconds");
+  test::ExpectReportedTimeWithin(seconds, r.seconds, "seconds");
+  EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 40, seconds, 1e-12 * (1 + seconds));
   EXPECT_TRUE(Contains(r.out, "\"kind\": \"propagate\""));
   EXPECT_TRUE(Contains(r.out, "\"kernel\": \"block-sparse\"")) << r.out;
   EXPECT_TRUE(Contains(r.out, "\"block_sizes\": [9, 60]")) << r.out;

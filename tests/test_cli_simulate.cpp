@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -114,32 +113,42 @@ TEST_F(CliSimulateTest, BadOptionsWriteNothing) {
 }
 
 TEST_F(CliSimulateTest, SigintStopsWithoutWritingTheCsv) {
-#ifdef COVPROP_CLI_PATH
+#ifndef COVPROP_CLI_PATH
+  GTEST_SKIP() << "covprop command-line tool not built (COVPROP_BUILD_CLI=OFF)";
+#else
+  if (!test::HaveProcSignalState())
+    GTEST_SKIP() << "needs /proc/PID/status signal masks to know when covprop catches SIGINT";
+  // A run that cannot finish (1e8 runs of 10^4 steps), interrupted once covprop has installed
+  // its handler: wherever the run then is, the cancellation flag stops it through the
+  // kCancelled path (not the grace-period exit), and no CSV is written.
   const std::string csv = PathOf("sim.csv");
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::dup2(devnull, 2);
-    ::execl(COVPROP_CLI_PATH, COVPROP_CLI_PATH, "simulate", kModel.c_str(), "--runs", "100000000",
-            "--duration", "100", "--dt", "0.01", "--csv", csv.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
+  const std::string err_path = PathOf("stderr.txt");
+  const pid_t pid = test::SpawnCovprop({"simulate", kModel, "--runs", "100000000", "--duration",
+                                        "100", "--dt", "0.01", "--csv", csv},
+                                       PathOf("stdout.txt"), err_path);
   ASSERT_GT(pid, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  ::kill(pid, SIGINT);
+  using Clock = std::chrono::steady_clock;
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  bool sent = false;
   int status = 0;
-  const auto start = std::chrono::steady_clock::now();
   while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() - start > std::chrono::seconds(30)) {
+    if (!sent && test::ReadyForSigint(pid, 0)) {
+      ::kill(pid, SIGINT);
+      sent = true;
+    }
+    if (Clock::now() > deadline) {
       ::kill(pid, SIGKILL);
       ::waitpid(pid, &status, 0);
-      FAIL() << "simulate did not stop after SIGINT";
+      FAIL() << (sent ? "simulate did not stop after SIGINT" : "simulate never caught SIGINT");
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_TRUE(sent) << "simulate exited before it could be interrupted (status " << status << ")";
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
   EXPECT_EQ(WEXITSTATUS(status), 130);
+  const std::string err = test::ReadText(err_path);
+  EXPECT_TRUE(Contains(err, "interrupted: stopped before writing any result")) << err;
+  EXPECT_FALSE(Contains(err, "did not stop in time")) << err;
   EXPECT_FALSE(Exists(csv));
 #endif
 }

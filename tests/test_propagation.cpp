@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -27,7 +28,9 @@ TEST(Propagation, EqualsDirectLoop) {
   Matrix ref = P0;
   for (int k = 0; k < 7; ++k) ref = Matrix(Phi * ref * Phi.transpose() + Qd);
   Matrix P = P0;
+  const auto t0 = std::chrono::steady_clock::now();
   const auto s = Propagate(Phi, Qd, &P, 7);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(s.status, Status::kSuccess);
   EXPECT_EQ(s.steps, 7);
   EXPECT_TRUE(s.symmetric);
@@ -35,7 +38,7 @@ TEST(Propagation, EqualsDirectLoop) {
   EXPECT_LT(RelErr(P, ref), 1e-13);
   EXPECT_TRUE(P == P.transpose());
   EXPECT_EQ(s.relative_asymmetry, 0.0);
-  EXPECT_GE(s.seconds, 0.0);
+  EXPECT_TRUE(s.seconds >= 0.0 && s.seconds <= wall) << s.seconds << " s of " << wall << " s";
   EXPECT_NEAR(s.seconds_per_step * 7, s.seconds, 1e-12);
 }
 
