@@ -1,7 +1,8 @@
 /// \file
 /// Entry point of the `covprop` command-line tool: builds the command table, parses the command
 /// line with CLI11 and maps every failure to one line on stderr and an exit status of
-/// docs/conventions.md (0 solved, 1 anything else, 2 bad input, 3 no unique solution), plus 130 for a
+/// docs/conventions.md (0 solved, 1 anything else, 2 bad input, 3 no unique solution), plus 130
+/// for a
 /// run stopped by SIGINT (docs/reliability.md).
 ///
 /// Interrupts: the first SIGINT (or SIGTERM) only sets covprop's cancellation flag
@@ -106,6 +107,11 @@ const CommandEntry kCommands[] = {
      &SetupAnalyze},
     {"simulate", "Monte Carlo simulation of a model against its propagated covariance.",
      &SetupSimulate},
+    {"riccati", "Steady-state Kalman filter covariance: continuous or discrete algebraic Riccati "
+                "equation (stabilizing solution), with the gain and the filtered covariance.",
+     &SetupRiccati},
+    {"allan", "Allan variance of a model output (theory) or of recorded data, with a model fit.",
+     &SetupAllan},
 };
 
 // The deepest subcommand that was named on the command line, for the "see --help" hint.

@@ -1,6 +1,7 @@
 // Command tests of `covprop discretize` and `covprop propagate`: run the built binary on small
 // inputs in a temporary directory; check exit status, the one-line diagnostics, JSON fields and
-// the result files against closed forms (seed Table 4.5 / docs/references.md#corrections) and direct loops.
+// the result files against closed forms (seed Table 4.5 / docs/references.md#corrections) and
+// direct loops.
 
 #include <gtest/gtest.h>
 
@@ -71,7 +72,8 @@ class CliDiscretizeTest : public test::CliFixture {
 // ---------------------------------------------------------------- discretize
 
 TEST_F(CliDiscretizeTest, DoubleIntegratorClosedFormWithJson) {
-  // docs/references.md#corrections, Table 4.5 row 3: Q_d = q [[dt^3/3, dt^2/2], [dt^2/2, dt]], Phi = [[1, dt], [0, 1]].
+  // docs/references.md#corrections, Table 4.5 row 3: Q_d = q [[dt^3/3, dt^2/2], [dt^2/2, dt]], Phi
+  // = [[1, dt], [0, 1]].
   auto args = DiscretizeArgs("0.4");
   args.push_back("--json");
   const RunResult r = Run(args);
@@ -144,7 +146,8 @@ TEST_F(CliDiscretizeTest, TaylorOrderAndErrorEstimateInJson) {
   const RunResult r1 = Run(first);
   ASSERT_EQ(r1.code, 0) << r1.err;
   EXPECT_GT(JsonNumber(r1.out, "qd_error"), 0.1);
-  EXPECT_TRUE(Contains(r1.err, "poor")) << r1.err;
+  EXPECT_TRUE(Contains(r1.out, "\"method\": \"taylor1\"")) << r1.out;  // as before
+  EXPECT_TRUE(Contains(r1.err, "taylor1 is poor")) << r1.err;
   // Van Loan reports null estimates.
   auto vl = DiscretizeArgs("0.4");
   vl.insert(vl.end(), {"--method", "van-loan", "--json"});
@@ -262,7 +265,7 @@ TEST_F(CliDiscretizeTest, PropagateEqualsDirectLoop) {
   const double seconds = JsonNumber(r.out, "seconds");
   test::ExpectReportedTimeWithin(seconds, r.seconds, "seconds");
   EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 25, seconds, 1e-12 * (1 + seconds));
-  EXPECT_FALSE(std::isnan(JsonNumber(r.out, "iterations")));
+  EXPECT_EQ(JsonNumber(r.out, "iterations"), 25);
 }
 
 TEST_F(CliDiscretizeTest, DiscretizeThenPropagateReachesSteinSteadyState) {

@@ -1,5 +1,6 @@
 // Tests of Discretize(): Van Loan against the closed forms of the seed chapter (Table 4.5,
-// Examples 4.10, 4.12, 4.13; docs/references.md#corrections for the garbled double-integrator row), against an
+// Examples 4.10, 4.12, 4.13; docs/references.md#corrections for the garbled double-integrator
+// row), against an
 // independent composite-Simpson quadrature of the defining integral, against the identity
 // Qd = Pc - Phi Pc Phi' with the continuous Lyapunov solution Pc, and Taylor1's first order.
 // Also: the n-th order Taylor series (eq. 4.132) and its error estimate, Example 4.11 (first
@@ -14,6 +15,7 @@
 #include <string>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "covprop/core/error.hpp"
 #include "covprop/solvers/discretization.hpp"
 #include "covprop/core/linear_model.hpp"
 #include "covprop/solvers/lyapunov.hpp"
@@ -51,7 +53,9 @@ TEST(Discretization, RandomWalk) {
   const double q = 0.7, dt = 0.25;
   const auto r = Discretize(Scalar(0.0), Scalar(q), dt);
   ASSERT_EQ(r.status, Status::kSuccess);
-  EXPECT_EQ(r.method, "van-loan");
+  EXPECT_EQ(r.method, Method::kVanLoan);
+  EXPECT_EQ(r.taylor_order, 0);
+  EXPECT_EQ(r.MethodName(), "van-loan");
   EXPECT_NEAR(r.Phi(0, 0), 1.0, 1e-15);
   EXPECT_NEAR(r.Qd(0, 0), q * dt, 1e-16);
   EXPECT_TRUE(r.warnings.empty());
@@ -121,7 +125,8 @@ TEST(Discretization, TripleIntegratorTable45Row4) {
 }
 
 TEST(Discretization, HarmonicResonatorExample410) {
-  // Seed Example 4.10 (checked as printed, docs/references.md#correct-as-printed-checked), checked at omega = 2, tau = 5, q = 0.3,
+  // Seed Example 4.10 (checked as printed, docs/references.md#correct-as-printed-checked), checked
+  // at omega = 2, tau = 5, q = 0.3,
   // dt = 0.37 against the printed Phi and q11, q12, q22, and against Simpson quadrature.
   const double w = 2.0, tau = 5.0, q = 0.3, dt = 0.37;
   Matrix F(2, 2);
@@ -207,7 +212,9 @@ TEST(Discretization, Taylor1IsFirstOrder) {
     const double dt = 0.01 / (1 << k);
     const auto t = Discretize(F, Qc, dt, taylor);
     const auto v = Discretize(F, Qc, dt);
-    EXPECT_EQ(t.method, "taylor1");
+    EXPECT_EQ(t.method, Method::kTaylor1);
+    EXPECT_EQ(t.taylor_order, 1);
+    EXPECT_EQ(t.MethodName(), "taylor1");
     EXPECT_EQ(t.Phi, Matrix(Matrix::Identity(4, 4) + dt * F));
     EXPECT_EQ(t.Qd, Matrix(dt * Qc));
     const double e_phi = (t.Phi - v.Phi).norm(), e_qd = (t.Qd - v.Qd).norm();
@@ -273,7 +280,14 @@ TEST(Discretization, BadInputThrows) {
   EXPECT_THROW(Discretize(F, Q, 1.0, opts), std::invalid_argument);
   std::string why;
   EXPECT_FALSE(opts.IsValid(&why));
-  EXPECT_FALSE(why.empty());
+  EXPECT_EQ(why.rfind("max_scaled_norm", 0), 0u) << why;
+  EXPECT_FALSE(opts.IsValid(nullptr));
+  try {
+    (void)Discretize(F, Q, 1.0, opts);
+    ADD_FAILURE() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "DiscretizationOptions: " + why);
+  }
   EXPECT_TRUE(DiscretizationOptions{}.IsValid(&why));
 }
 
@@ -291,7 +305,9 @@ TEST(Discretization, TaylorSeriesOrderNConvergesAtOrderNPlusOne) {
     for (int k = 0; k < 3; ++k) {
       const double dt = 0.05 / (1 << k);
       const auto t = Discretize(F, Qc, dt, opt);
-      EXPECT_EQ(t.method, "taylor" + std::to_string(order));
+      EXPECT_EQ(t.method, Method::kTaylor);
+      EXPECT_EQ(t.taylor_order, order);
+      EXPECT_EQ(t.MethodName(), "taylor" + std::to_string(order));
       const Matrix phi_ref = (F * dt).exp();
       const double e_phi = (t.Phi - phi_ref).norm();
       const double e_qd = (t.Qd - SimpsonQd(F, Qc, dt, 200)).norm();
@@ -348,6 +364,14 @@ TEST(Discretization, TaylorHighOrderMatchesVanLoanForSmallSteps) {
   EXPECT_LT(RelErr(t.Phi, v.Phi), 1e-15);
   EXPECT_LT(RelErr(t.Qd, v.Qd), 1e-14);
   EXPECT_LT(t.qd_error, 1e-14);
+  EXPECT_EQ(t.MethodName(), "taylor14");
+  // Order 1 asked through kTaylor is the first-order method and reported as such.
+  DiscretizationOptions one = opt;
+  one.taylor_order = 1;
+  const auto t1 = Discretize(F, G, Qc, dt, one);
+  EXPECT_EQ(t1.method, Method::kTaylor1);
+  EXPECT_EQ(t1.taylor_order, 1);
+  EXPECT_EQ(t1.MethodName(), "taylor1");
   DiscretizationOptions bad = opt;
   bad.taylor_order = 0;
   EXPECT_THROW(Discretize(F, G, Qc, dt, bad), std::invalid_argument);
@@ -361,7 +385,8 @@ TEST(Discretization, Example411FirstOrderAtTwiceTheResonanceIsAbsurd) {
   // Seed Example 4.11: the harmonic resonator (Example 4.10's F) sampled at twice its resonance
   // frequency, theta = omega dt = pi. With the exact Phi = -exp(-dt/tau) I and Q_k = Q dt the
   // steady state P = Phi P Phi' + Q dt has P11 = 0: "no displacement", which is absurd. With
-  // Van Loan's Q_k the discrete steady state is the continuous one (Example 4.9, docs/references.md#correct-as-printed-checked:
+  // Van Loan's Q_k the discrete steady state is the continuous one (Example 4.9,
+  // docs/references.md#correct-as-printed-checked:
   // correct), P = q tau / (4 (w^2 + tau^-2)) diag(1, w^2 + tau^-2).
   const double w = 2.0, tau = 5.0, q = 0.3, dt = M_PI / w;
   Matrix F(2, 2);
@@ -456,7 +481,7 @@ TEST(Discretization, StructuredAgreesWithDenseVanLoan) {
       const auto a = Discretize(m.F, m.G, m.Qc, dt, s);
       const auto b = Discretize(m.F, m.G, m.Qc, dt);
       ASSERT_EQ(a.status, Status::kSuccess);
-      EXPECT_EQ(a.method, "structured");
+      EXPECT_EQ(a.method, Method::kStructured);
       EXPECT_EQ(a.blocks, 2);           // the navigation-like component and the extra one
       EXPECT_GT(a.exponentials, 4);     // hub + several bins + the extra component
       EXPECT_LT(RelErr(a.Phi, b.Phi), tol) << seed << " " << dt;
@@ -488,12 +513,13 @@ TEST(Discretization, StructuredDecouplesBlockDiagonalAndAutoChooses) {
   opt.method = Method::kAuto;
   const auto a = Discretize(F, W, 0.3, opt);
   const auto b = Discretize(F, W, 0.3);
-  EXPECT_EQ(a.method, "structured");
+  EXPECT_EQ(a.method, Method::kStructured);  // what auto chose, never kAuto
+  EXPECT_EQ(a.MethodName(), "structured");
   EXPECT_EQ(a.blocks, nb);
   EXPECT_LT(RelErr(a.Phi, b.Phi), 1e-14);
   EXPECT_LT(RelErr(a.Qd, b.Qd), 1e-14);
   // Small models: auto is plain Van Loan.
-  EXPECT_EQ(Discretize(Scalar(-1), Scalar(1), 0.1, opt).method, "van-loan");
+  EXPECT_EQ(Discretize(Scalar(-1), Scalar(1), 0.1, opt).method, Method::kVanLoan);
 }
 
 TEST(Discretization, StructuredUsesClosedFormsForShapingFilterBlocks) {

@@ -1,5 +1,6 @@
 #include "covprop/core/block_sparse.hpp"
 #include "covprop/core/error.hpp"
+#include "covprop/core/internal/graph.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -86,9 +87,13 @@ bool OffDiagonalZero(const Eigen::Ref<const Matrix>& b) {
 
 }  // namespace
 
+bool BlockDetectionOptions::IsValid(std::string* /*error*/) const { return true; }
+
 BlockSparseMatrix BlockSparseMatrix::FromDense(const Matrix& M, const BlockPartition& partition,
                                                Storage storage,
                                                const BlockDetectionOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("BlockDetectionOptions: " + why);
   if (M.rows() != M.cols())
     throw InputError("FromDense: matrix must be square, but it is " +
                                 std::to_string(M.rows()) + " x " + std::to_string(M.cols()));
@@ -455,7 +460,16 @@ bool BlockSparseMatrix::AllFinite() const {
 
 // ------------------------------------------------------------------------ DetectPartition
 
+bool PartitionDetectionOptions::IsValid(std::string* error) const {
+  if (hub_threshold >= 0) return true;
+  if (error)
+    *error = "hub_threshold must be >= 0 (0: max(8, n / 8)), got " + std::to_string(hub_threshold);
+  return false;
+}
+
 BlockPartition DetectPartition(const Matrix& Phi, const PartitionDetectionOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("PartitionDetectionOptions: " + why);
   if (Phi.rows() != Phi.cols())
     throw InputError("DetectPartition: Phi must be square, but it is " +
                                 std::to_string(Phi.rows()) + " x " + std::to_string(Phi.cols()));
@@ -475,26 +489,8 @@ BlockPartition DetectPartition(const Matrix& Phi, const PartitionDetectionOption
   std::vector<Eigen::Index> sizes;
   if (m > 0) sizes.push_back(m);
   if (m == n) return BlockPartition(std::move(sizes));
-  // reach[i] = the largest index coupled to i (either direction) inside the trailing part.
-  std::vector<Eigen::Index> reach(static_cast<size_t>(n), 0);
-  for (Eigen::Index i = m; i < n; ++i) reach[static_cast<size_t>(i)] = i;
-  for (Eigen::Index j = m; j < n; ++j)
-    for (Eigen::Index i = m; i < n; ++i)
-      if (i != j && Phi(i, j) != 0.0) {
-        const Eigen::Index lo = std::min(i, j), hi = std::max(i, j);
-        reach[static_cast<size_t>(lo)] = std::max(reach[static_cast<size_t>(lo)], hi);
-      }
-  // Sweep: a component ends at p when no earlier state reaches beyond p.
-  std::vector<Eigen::Index> comps;
-  Eigen::Index start = m, far = m;
-  for (Eigen::Index i = m; i < n; ++i) {
-    far = std::max(far, reach[static_cast<size_t>(i)]);
-    if (far == i) {
-      comps.push_back(i + 1 - start);
-      start = i + 1;
-      far = i + 1;
-    }
-  }
+  // The trailing part's contiguous connected components (core/internal/graph.hpp).
+  const std::vector<int> comps = internal::ContiguousComponents(Phi, m);
   if (options.merge_singletons) {
     Eigen::Index run = 0;
     for (Eigen::Index s : comps) {

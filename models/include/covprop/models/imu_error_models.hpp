@@ -19,7 +19,8 @@
 /// \f[ \varepsilon = b_g + h_g\omega + U_g\hat\beta + K_g\hat\beta^{(2)}
 ///     + \mathrm{diag}|\omega|\,T_g
 ///     + t\,b_{gt} + t\,\mathrm{diag}(U_{gt})\hat\beta. \f]
-/// State order (48, docs/references.md#corrections block sizes 3+9+9+18+3+3+3): b_g.{x,y,z} (rad/s);
+/// State order (48, `docs/references.md#corrections` block sizes 3+9+9+18+3+3+3): b_g.{x,y,z}
+/// (rad/s);
 /// h_g.{xx,xy,xz,yx,yy,yz,zx,zy,zz} (row-major, 1); U_g.{xx,...,zz} (row-major, rad/s);
 /// K_g.{x,y,z}.{xx,yy,zz,xy,xz,yz} (row i of K_g, rad/s); T_g.{x,y,z} (1); b_gt.{x,y,z} (rad/s²);
 /// U_gt.{x,y,z} (rad/s², the trends of the diagonal of U_g).
@@ -73,8 +74,8 @@ struct ParameterProcess {
   double sigma0_rate = 0.0;  ///< ramp: initial sigma of the rate (parameter units / s)
 
   /// True when the fields used by `kind` are finite, sigmas and q >= 0, and (Gauss–Markov)
-  /// sigma > 0 and tau > 0. On false, *why (if not null) gets a one-line reason naming the field.
-  bool IsValid(std::string* why = nullptr) const;
+  /// sigma > 0 and tau > 0. On false, *error (if not null) gets a one-line reason naming the field.
+  bool IsValid(std::string* error) const;
   /// States per parameter: 2 for a ramp, 1 otherwise.
   int StatesPerParameter() const { return kind == ParameterProcessKind::kRandomRamp ? 2 : 1; }
 
@@ -93,8 +94,9 @@ struct AccelErrorConfig {
   ParameterProcess nonlinearity;  ///< k_A acceleration-squared coefficients, s²/m
   /// White-noise PSD per axis (velocity random walk), m²/s³: (VRW[m/s/√h] / 60)².
   double white_noise_psd = 0.0;
-  /// Checks each group and white_noise_psd >= 0; *why names the group ("bias: tau must be > 0").
-  bool IsValid(std::string* why = nullptr) const;
+  /// Checks each group and white_noise_psd >= 0; *error (if not null) names the group
+  /// ("bias: tau must be finite and > 0").
+  bool IsValid(std::string* error) const;
 };
 
 /// Gyroscope error configuration (one ParameterProcess per group; SI units).
@@ -109,14 +111,14 @@ struct GyroErrorConfig {
   ParameterProcess unbalance_trend;       ///< U_gt, rad/s²
   /// White-noise PSD per axis (angle random walk), rad²/s: (ARW[deg/√h]·π/180/60)².
   double white_noise_psd = 0.0;
-  bool IsValid(std::string* why = nullptr) const;
+  bool IsValid(std::string* error) const;
 };
 
 /// One IMU: its accelerometer triad and gyroscope triad.
 struct ImuErrorConfig {
   AccelErrorConfig accel;
   GyroErrorConfig gyro;
-  bool IsValid(std::string* why = nullptr) const;
+  bool IsValid(std::string* error) const;
 };
 
 /// Datasheet figures to SI, self-contained (covprop/models/units.hpp has the full set).
