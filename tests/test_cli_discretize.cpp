@@ -91,7 +91,7 @@ TEST_F(CliDiscretizeTest, DoubleIntegratorClosedFormWithJson) {
   EXPECT_TRUE(Contains(r.out, "\"method\": \"van-loan\""));
   EXPECT_TRUE(Contains(r.out, "\"warnings\": []"));
   EXPECT_EQ(JsonNumber(r.out, "iterations"), 0);
-  EXPECT_TRUE(std::isfinite(JsonNumber(r.out, "seconds")));  // present and a number
+  test::ExpectReportedTimeWithin(JsonNumber(r.out, "seconds"), r.seconds, "seconds");
   const double res = JsonNumber(r.out, "relative_residual");
   EXPECT_GE(res, 0);
   EXPECT_LT(res, 1e-14);
@@ -262,9 +262,9 @@ TEST_F(CliDiscretizeTest, PropagateEqualsDirectLoop) {
   EXPECT_TRUE(Contains(r.out, "\"method\": "));
   EXPECT_TRUE(Contains(r.out, "\"warnings\": []"));
   EXPECT_EQ(JsonNumber(r.out, "relative_residual"), 0.0);  // asymmetry of an exactly symmetric P
-  // The reported time is the loop's: seconds_per_step is seconds over the 25 steps.
-  EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 25, JsonNumber(r.out, "seconds"),
-              1e-9 + 1e-6 * JsonNumber(r.out, "seconds"));
+  const double seconds = JsonNumber(r.out, "seconds");
+  test::ExpectReportedTimeWithin(seconds, r.seconds, "seconds");
+  EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 25, seconds, 1e-12 * (1 + seconds));
   EXPECT_EQ(JsonNumber(r.out, "iterations"), 25);
 }
 

@@ -54,9 +54,9 @@ TEST_F(CliPropagateTest, BlockKernelGivesTheDenseResult) {
   EXPECT_EQ(JsonNumber(r.out, "steps"), 40);
   EXPECT_EQ(JsonNumber(r.out, "iterations"), 40);
   EXPECT_EQ(JsonNumber(r.out, "relative_residual"), 0.0);
-  // The reported time is the loop's: seconds_per_step is seconds over the 40 steps.
-  EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 40, JsonNumber(r.out, "seconds"),
-              1e-9 + 1e-6 * JsonNumber(r.out, "seconds"));
+  const double seconds = JsonNumber(r.out, "seconds");
+  test::ExpectReportedTimeWithin(seconds, r.seconds, "seconds");
+  EXPECT_NEAR(JsonNumber(r.out, "seconds_per_step") * 40, seconds, 1e-12 * (1 + seconds));
   EXPECT_TRUE(Contains(r.out, "\"kind\": \"propagate\""));
   // 9 dense rows of 69 (<= n / 4), the rest diagonal: the head/diagonal-tail kernel ran.
   EXPECT_TRUE(Contains(r.out, "\"kernel\": \"diagonal-tail\"")) << r.out;
