@@ -70,6 +70,12 @@ double ReadWhiteNoise(MapReader& r) {
   return r.NonNegativeQuantity("white_noise", true).value_or(0.0);
 }
 
+/// The unit of a parameter state, `unit`, or of a ramp's rate state `<parameter>.rate`, unit/s.
+std::string UnitOf(const std::string& state, const char* unit) {
+  const bool rate = state.size() > 5 && state.compare(state.size() - 5, 5, ".rate") == 0;
+  return rate ? std::string(unit) + "/s" : std::string(unit);
+}
+
 Vector Vector3(double a, double b, double c) {
   Vector v(3);
   v << a, b, c;
@@ -94,8 +100,8 @@ BlockPart BuildAccelerometer(MapReader& r, const BlockContext& ctx) {
   part.white_noise_psd = c.white_noise_psd;
   for (size_t i = 0; i < part.local_names.size(); ++i) {
     const std::string& s = part.local_names[i];
-    part.units[i] = s.rfind("b_A", 0) == 0 ? "m/s^2" : s.rfind("k_A", 0) == 0 ? "s^2/m" : "1";
-    if (s.size() > 5 && s.compare(s.size() - 5, 5, ".rate") == 0) part.units[i] += "/s";
+    part.units[i] =
+        UnitOf(s, s.rfind("b_A", 0) == 0 ? "m/s^2" : s.rfind("k_A", 0) == 0 ? "s^2/m" : "1");
   }
   part.output_units.assign(part.model.output_names.size(), "m/s^2");
   return part;
@@ -122,10 +128,10 @@ BlockPart BuildGyroscope(MapReader& r, const BlockContext& ctx) {
   part.white_noise_psd = c.white_noise_psd;
   for (size_t i = 0; i < part.local_names.size(); ++i) {
     const std::string& s = part.local_names[i];
-    if (s.rfind("h_g", 0) == 0 || s.rfind("T_g", 0) == 0) part.units[i] = "1";
-    else if (s.rfind("b_gt", 0) == 0 || s.rfind("U_gt", 0) == 0) part.units[i] = "rad/s^2";
-    else part.units[i] = "rad/s";
-    if (s.size() > 5 && s.compare(s.size() - 5, 5, ".rate") == 0) part.units[i] += "/s";
+    const char* unit = "rad/s";
+    if (s.rfind("h_g", 0) == 0 || s.rfind("T_g", 0) == 0) unit = "1";
+    else if (s.rfind("b_gt", 0) == 0 || s.rfind("U_gt", 0) == 0) unit = "rad/s^2";
+    part.units[i] = UnitOf(s, unit);
   }
   part.output_units.assign(part.model.output_names.size(), "rad/s");
   return part;
