@@ -12,6 +12,7 @@
 #include <complex>
 #include <string>
 
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/error.hpp"
 #include "covprop/solvers/riccati.hpp"
 #include "test_support.hpp"
@@ -577,6 +578,28 @@ TEST(RiccatiInput, SingularEIsAStatus) {
   const RiccatiSummary s = SolveRiccati(kC, A, C, Q, M1(1), &P, {}, nullptr, &E);
   EXPECT_EQ(s.status, Status::kNumericalFailure);
   EXPECT_NE(s.message.find("E is singular"), std::string::npos);
+}
+
+TEST(RiccatiOutcomes, CancellationIsAStatus) {
+  const Problem pr = Random(kC, 10, 2, true, 77);
+  for (RiccatiMethod m : kMethods) {
+    Matrix P;
+    RequestCancellation();
+    const RiccatiSummary s = SolveRiccati(kC, pr.A, pr.C, pr.Q, pr.R, &P, With(m));
+    ResetCancellation();
+    EXPECT_EQ(s.status, Status::kCancelled) << ToString(m);
+  }
+}
+
+TEST(RiccatiOutcomes, ResultDoesNotDependOnThreads) {
+  const Problem pr = Random(kD, 30, 3, true, 78);
+  Matrix P1, P0;
+  RiccatiOptions o;
+  o.num_threads = 1;
+  ASSERT_EQ(SolveRiccati(kD, pr.A, pr.C, pr.Q, pr.R, &P1, o).status, Status::kSuccess);
+  o.num_threads = 0;
+  ASSERT_EQ(SolveRiccati(kD, pr.A, pr.C, pr.Q, pr.R, &P0, o).status, Status::kSuccess);
+  EXPECT_TRUE(P1 == P0);
 }
 
 TEST(RiccatiReports, BriefAndFull) {

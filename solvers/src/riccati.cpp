@@ -267,15 +267,19 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
   bool have_residual = false;
   Matrix K, Ac;
   bool definite = false;
-  internal::RealSchurForm schur;
-  bool have_schur = false;
+  bool have_closed_loop = false;
+  double sep = std::numeric_limits<double>::quiet_NaN();
+  int want_condition = options.estimate_condition;
+  if (want_condition < 0) want_condition = n <= options.condition_auto_limit ? 1 : 0;
   auto refine_and_check = [&]() -> bool {  // false: cancelled
     summary->refinement_steps = 0;
     have_residual = false;
+    have_closed_loop = false;
     if (mr.status == Status::kSuccess) {
       internal::NewtonLoop loop;
       loop.max_steps = options.refinement_steps < 0 ? 3 : options.refinement_steps;
       loop.extended = n <= options.extended_residual_limit;
+      loop.estimate_condition = want_condition == 1;
       if (loop.max_steps > 0) {
         refined = internal::RunNewton(pr, loop, P);
         summary->refinement_steps = refined.steps;
@@ -290,19 +294,32 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
           summary->warnings.push_back("refinement stopped: " + refined.message);
       }
     }
-    definite = P->size() == n * n && P->allFinite();
-    have_schur = false;
-    if (definite) {
-      definite = internal::ClosedLoop(pr, *P, &K, &Ac);
+    const bool have_p = P->size() == n * n && P->allFinite();
+    definite = have_p && internal::ClosedLoop(pr, *P, &K, &Ac);
+    // The closed-loop spectrum (and sep) from the last Newton correction's Schur form when
+    // there was one, else from a Schur form of Ac here.
+    internal::RealSchurForm schur;
+    if (have_residual && refined.have_closed_loop) {
+      have_closed_loop = true;
+      schur.eigenvalues = refined.closed_loop_eigenvalues;
+      sep = refined.sep;
+      summary->rcond_estimate = refined.rcond;
+    } else if (have_p) {
       std::string error;
-      have_schur = Ac.allFinite() && internal::ComputeRealSchur(Ac, &schur, &error, false);
-      if (have_schur) {
-        summary->closed_loop_eigenvalues = schur.eigenvalues;
-        summary->spectral_abscissa = schur.eigenvalues.real().maxCoeff();
-        summary->spectral_radius = schur.eigenvalues.cwiseAbs().maxCoeff();
-      } else {
+      have_closed_loop = Ac.allFinite() && internal::ComputeRealSchur(Ac, &schur, &error, false);
+      if (!have_closed_loop) {
         summary->warnings.push_back("closed-loop eigenvalues not computed: " + error);
+      } else if (want_condition == 1) {
+        sep = internal::EstimateSep(pr.continuous, schur.T);
+        const double tnorm = schur.T.cwiseAbs().colwise().sum().maxCoeff();
+        const double lnorm = pr.continuous ? 2.0 * tnorm : tnorm * tnorm + 1.0;
+        summary->rcond_estimate = lnorm > 0 ? sep / lnorm : 1.0;
       }
+    }
+    if (have_closed_loop) {
+      summary->closed_loop_eigenvalues = schur.eigenvalues;
+      summary->spectral_abscissa = schur.eigenvalues.real().maxCoeff();
+      summary->spectral_radius = schur.eigenvalues.cwiseAbs().maxCoeff();
     }
     return true;
   };
@@ -310,7 +327,7 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
   auto margin_of = [&] {
     return pr.continuous ? summary->spectral_abscissa / pr.scale : summary->spectral_radius - 1.0;
   };
-  if (method == RiccatiMethod::kDoubling && mr.status == Status::kSuccess && have_schur &&
+  if (method == RiccatiMethod::kDoubling && mr.status == Status::kSuccess && have_closed_loop &&
       !(margin_of() < 0.0) && (summary->modes = internal::DiagnoseModes(pr)).empty()) {
     // Doubling iterates the Riccati recursion from P = 0, which stays on a non-stabilizing
     // solution when an unstable mode is not driven by the noise: restart with a little noise
@@ -324,7 +341,7 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
     if (!refine_and_check()) return;
   }
   const double margin = margin_of();
-  const bool stabilizing = have_schur && margin < 0.0;
+  const bool stabilizing = have_closed_loop && margin < 0.0;
   const bool near_boundary = !(margin < -kNearBoundary);
   if (mr.status != Status::kSuccess || !stabilizing || near_boundary) {
     if (summary->modes.empty()) summary->modes = internal::DiagnoseModes(pr);
@@ -346,7 +363,7 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
     }
     if (!stabilizing) {
       summary->status = Status::kNoUniqueSolution;
-      summary->message = have_schur ? "the solution found is not stabilizing (closed loop " +
+      summary->message = have_closed_loop ? "the solution found is not stabilizing (closed loop " +
                                           std::string(pr.continuous ? "max Re " : "max |l| ") +
                                           Num(pr.continuous ? summary->spectral_abscissa
                                                             : summary->spectral_radius, 6) +
@@ -363,28 +380,33 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
     return;
   }
   summary->status = Status::kSuccess;
-  summary->relative_residual =
-      RiccatiRelativeResidual(pr.continuous ? EquationKind::kContinuous : EquationKind::kDiscrete,
-                              *pr.A, *pr.C, *pr.Q, *pr.R, *P, pr.S, pr.E);
+  // The contract residual; its numerator from the refinement's double-double residual when
+  // there is one (a double evaluation adds rounding noise of eps times the terms' entries).
+  double numerator = 0.0, denominator = 0.0;
+  internal::ContractResidual(pr.continuous, *pr.A, *pr.C, *pr.Q, *pr.R, *P, pr.S, pr.E,
+                             &numerator, &denominator);
+  if (summary->extended_residual && have_residual)
+    numerator = pr.E ? internal::ExtendedResidual(pr, *P).norm() : refined.residual_norm;
+  summary->relative_residual = denominator > 0 ? numerator / denominator : numerator;
 
-  int want = options.estimate_condition;
-  if (want < 0) want = n <= options.condition_auto_limit ? 1 : 0;
-  if (want == 1 && have_schur && n > 0) {
-    const double sep = internal::EstimateSep(pr.continuous, schur.T);
-    const double tnorm = schur.T.cwiseAbs().colwise().sum().maxCoeff();
-    const double lnorm = pr.continuous ? 2.0 * tnorm : tnorm * tnorm + 1.0;
-    summary->rcond_estimate = lnorm > 0 ? sep / lnorm : 1.0;
-    // ||dP|| <~ ||Omega^{-1}|| (||Res|| + its rounding error), plus the rounding of P itself.
-    double terms = 0.0;
-    const Matrix res = internal::StandardResidual(pr, *P, K, &terms);
-    const double rnorm = have_residual ? refined.residual_norm : res.norm();
-    const double rounding = (summary->extended_residual ? 1.0 : static_cast<double>(n)) * kEps * terms;
+  if (want_condition == 1 && std::isfinite(sep) && sep > 0.0) {
+    // ||dP|| <~ ||Omega^{-1}|| (||Res|| + its rounding error), plus the rounding of P itself;
+    // Res is the standard-form residual (the original one without E).
+    double rnorm = have_residual ? refined.residual_norm : numerator;
+    double terms = denominator;
+    if (pr.E) {
+      const Matrix res = internal::StandardResidual(pr, *P, K, &terms);
+      if (!have_residual) rnorm = res.norm();
+    }
+    const double rounding =
+        (summary->extended_residual ? 1.0 : static_cast<double>(n)) * kEps * terms;
     const double pnorm = P->norm();
-    summary->forward_error_bound =
-        pnorm > 0 ? (rnorm + rounding) / (sep * pnorm) + kEps : 0.0;
+    summary->forward_error_bound = pnorm > 0 ? (rnorm + rounding) / (sep * pnorm) + kEps : 0.0;
     if (summary->rcond_estimate < 1e-10)
       summary->warnings.push_back("the closed-loop operator is ill-conditioned (rcond estimate " +
                                   Num(summary->rcond_estimate) + "): the forward error may be large");
+  } else {
+    summary->rcond_estimate = std::numeric_limits<double>::quiet_NaN();
   }
 }
 

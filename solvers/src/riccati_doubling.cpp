@@ -9,6 +9,7 @@
 
 #include "covprop/core/cancel.hpp"
 #include "covprop/solvers/internal/riccati.hpp"
+#include "covprop/solvers/internal/symmetric_products.hpp"
 
 namespace covprop::internal {
 
@@ -117,16 +118,18 @@ MethodResult SolveDoubling(const RiccatiProblem& pr, const RiccatiOptions& optio
       break;
     }
     Y1 = lu.solve(E);  // (I + G H)^{-1} E
-    Y2 = lu.solve(G);  // (I + G H)^{-1} G
+    Y2 = lu.solve(G);  // (I + G H)^{-1} G, symmetric: G (I + H G)^{-1}
+    // E^T (H Y1) and (E Y2) E^T are symmetric: only their upper panels are formed (exactly
+    // symmetric results).
     T.noalias() = H * Y1;
-    Matrix Hn = H;
-    Hn.noalias() += E.transpose() * T;
+    Matrix S;
+    SymmetricProductAtB(E, T, &S);
+    Matrix Hn = H + S;
     T.noalias() = E * Y2;
-    G.noalias() += T * E.transpose();
+    SymmetricProductXYt(T, E, &S);
+    G += S;
     T.noalias() = E * Y1;
     E.swap(T);
-    Symmetrize(&G);
-    Symmetrize(&Hn);
     ++result.iterations;
     const double hn = Hn.norm();
     const double change = (Hn - H).norm();

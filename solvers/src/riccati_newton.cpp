@@ -1,7 +1,8 @@
 // Newton's method on the Riccati equation (Kleinman continuous, Hewer discrete), on covprop's
-// own Lyapunov/Stein solver: with the closed loop Ac = As - K C of the iterate P, the
-// correction N solves Ac N + N Ac^T + Res(P) = 0 (discrete: Ac N Ac^T - N + Res(P) = 0). The
-// same loop refines the result of any method. docs/riccati.md#newton.
+// own Lyapunov/Stein kernels (the real Schur form and Bartels-Stewart of LyapunovSolver): with
+// the closed loop Ac = As - K C of the iterate P, the correction N solves
+// Ac N + N Ac^T + Res(P) = 0 (discrete: Ac N Ac^T - N + Res(P) = 0). The same loop refines the
+// result of any method. docs/riccati.md#newton.
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -9,9 +10,10 @@
 #include <string>
 
 #include "covprop/core/cancel.hpp"
+#include "covprop/solvers/internal/bartels_stewart.hpp"
+#include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/riccati.hpp"
 #include "covprop/solvers/internal/schur.hpp"
-#include "covprop/solvers/lyapunov.hpp"
 
 namespace covprop::internal {
 
@@ -46,20 +48,70 @@ double ExactLineSearch(const Matrix& res, const Matrix& V) {
   return best > 0.0 ? best : 1.0;
 }
 
-Status SolveCorrection(const RiccatiProblem& pr, const Matrix& Ac, const Matrix& res, Matrix* N,
-                       std::string* message) {
-  LyapunovOptions lo;
-  lo.method = LyapunovMethod::kBartelsStewart;
-  lo.refinement_steps = 0;
-  lo.estimate_condition = 0;
-  lo.compute_residual = false;
-  LyapunovSolver solver(pr.continuous ? EquationKind::kContinuous : EquationKind::kDiscrete, lo);
-  solver.compute(Ac);
-  const Status st = solver.info() == Status::kSuccess ? solver.solve(res, N) : solver.info();
-  if (st != Status::kSuccess) *message = "Newton step: " + solver.summary().message;
-  return st;
+// The closed-loop operator in real Schur form, kept while P moves little: a correction with
+// the Schur form of a nearby iterate is a simplified Newton step (it contracts like
+// ||dAc|| / sep), and the Schur form is most of a step's cost.
+struct Factorization {
+  bool valid = false;
+  RealSchurForm schur;
+  Matrix P_at;  // the iterate whose closed loop was factorized
+  Matrix work;
+};
+
+// Factorizes Ac (and estimates sep on request) into *f; the spectrum goes to *out.
+Status Factor(const RiccatiProblem& pr, const Matrix& Ac, const Matrix& P, bool want_sep,
+              Factorization* f, NewtonOutcome* out) {
+  std::string error;
+  f->valid = Ac.allFinite() && ComputeRealSchur(Ac, &f->schur, &error, true);
+  if (!f->valid) {
+    out->message = "Newton step: Schur decomposition of the closed loop failed: " + error;
+    return Status::kNumericalFailure;
+  }
+  f->P_at = P;
+  // The correction equation is singular when two closed-loop eigenvalues give l_i + l_j = 0
+  // (discrete l_i l_j = 1): on the boundary. O(n) for a clearly stable closed loop.
+  const ComplexVector& l = f->schur.eigenvalues;
+  const double tau = 64.0 * static_cast<double>(std::max<Index>(pr.n, 1)) *
+                     std::numeric_limits<double>::epsilon();
+  bool regular = true;
+  for (Index i = 0; i < pr.n && regular; ++i)
+    regular = pr.continuous ? -l(i).real() > tau * std::abs(l(i))
+                            : std::norm(l(i)) < 1.0 - tau;
+  for (Index i = 0; i < pr.n && !regular; ++i)
+    for (Index j = i; j < pr.n; ++j) {
+      const double gap = pr.continuous ? std::abs(l(i) + l(j)) : std::abs(1.0 - l(i) * l(j));
+      const double size = pr.continuous ? std::max(std::abs(l(i)), std::abs(l(j)))
+                                        : std::max(1.0, std::abs(l(i) * l(j)));
+      if (gap <= tau * size) {
+        f->valid = false;
+        out->message = "Newton step: closed-loop eigenvalues " + FormatEigenvalue(l(i)) + " and " +
+                       FormatEigenvalue(l(j)) +
+                       (pr.continuous ? " give l_i + l_j = 0" : " give l_i l_j = 1");
+        return Status::kNoUniqueSolution;
+      }
+    }
+  out->closed_loop_eigenvalues = f->schur.eigenvalues;
+  out->sep = out->rcond = std::numeric_limits<double>::quiet_NaN();
+  if (want_sep && pr.n > 0) {
+    out->sep = EstimateSep(pr.continuous, f->schur.T);
+    const double tnorm = f->schur.T.cwiseAbs().colwise().sum().maxCoeff();
+    const double lnorm = pr.continuous ? 2.0 * tnorm : tnorm * tnorm + 1.0;
+    out->rcond = lnorm > 0 ? out->sep / lnorm : 1.0;
+  }
+  return Status::kSuccess;
 }
 
+// N with Ac N + N Ac^T + res = 0 (discrete N = Ac N Ac^T + res), Ac from the factorization.
+Status SolveCorrection(const RiccatiProblem& pr, Factorization* f, const Matrix& res, Matrix* N,
+                       NewtonOutcome* out) {
+  BartelsStewartSolve(pr.continuous, f->schur.T, &f->schur.U, res, true, N, &f->work);
+  if (!N->allFinite()) {
+    out->message = "Newton step: the closed-loop Lyapunov operator is singular (closed-loop "
+                   "eigenvalues on the boundary)";
+    return Status::kNoUniqueSolution;
+  }
+  return Status::kSuccess;
+}
 }  // namespace
 
 bool IsStabilizing(const RiccatiProblem& pr, const Matrix& P) {
@@ -80,6 +132,9 @@ NewtonOutcome RunNewton(const RiccatiProblem& pr, const NewtonLoop& loop, Matrix
   Matrix K, Ac, N, previous;
   double last = std::numeric_limits<double>::infinity();
   double last_terms = 0.0;
+  Factorization f;
+  // Does the factorized closed loop stand for P's (the spectra agree to about 1e-12)?
+  auto current = [&] { return f.valid && (*P - f.P_at).norm() <= 1e-12 * P->norm(); };
   for (int k = 0;; ++k) {
     if (CancellationRequested()) {
       out.status = Status::kCancelled;
@@ -90,12 +145,20 @@ NewtonOutcome RunNewton(const RiccatiProblem& pr, const NewtonLoop& loop, Matrix
     double terms = 0.0;
     Matrix res;
     if (loop.extended) {
-      res = ExtendedResidual(pr, *P);
+      res = ExtendedResidual(pr, *P, &terms);
       pr.MapToStandard(&res);
     } else {
       res = StandardResidual(pr, *P, K, &terms);
     }
     const double rnorm = res.norm();
+    if (!std::isfinite(rnorm) && loop.refinement && k > 0) {
+      P->swap(previous);  // a correction that overflowed is undone
+      --out.steps;
+      out.residual_norm = last;
+      out.term_norms = last_terms;
+      out.have_closed_loop = current();
+      return out;
+    }
     if (!std::isfinite(rnorm)) {
       out.status = Status::kNumericalFailure;
       out.message = "Newton: the residual is not finite";
@@ -107,20 +170,29 @@ NewtonOutcome RunNewton(const RiccatiProblem& pr, const NewtonLoop& loop, Matrix
       --out.steps;
       out.residual_norm = last;
       out.term_norms = last_terms;
+      out.have_closed_loop = current();
       return out;
     }
-    // Newton as the method: a residual at the rounding level that no longer decreases is
-    // converged whatever the step size (an ill-conditioned problem has steps above tolerance).
-    if (!loop.refinement && k > 1 && rnorm >= 0.5 * last &&
-        rnorm <= 1e3 * std::numeric_limits<double>::epsilon() * terms)
+    // Newton as the method: a small residual that no longer decreases has reached the
+    // rounding level of P (for an ill-conditioned problem far above eps times the terms'
+    // norms, with steps above tolerance); refinement takes it from there.
+    if (!loop.refinement && k > 2 && rnorm >= 0.5 * last && rnorm <= 1e-8 * terms)
       out.converged = true;
     out.residual_norm = rnorm;
     out.term_norms = terms;
     last = rnorm;
     last_terms = terms;
-    if (k >= loop.max_steps || rnorm == 0.0 || out.converged) return out;
-    const Matrix neg = res;  // the Lyapunov solver solves Ac N + N Ac^T + res = 0
-    const Status st = SolveCorrection(pr, Ac, neg, &N, &out.message);
+    // Refinement at the rounding level of the residual: another correction could not help.
+    const bool settled = loop.refinement && k > 0 &&
+                         rnorm <= 4.0 * std::numeric_limits<double>::epsilon() * terms;
+    if (k >= loop.max_steps || rnorm == 0.0 || out.converged || settled) {
+      out.have_closed_loop = current();
+      return out;
+    }
+    Status st = Status::kSuccess;
+    if (!f.valid || (*P - f.P_at).norm() > 1e-8 * P->norm())
+      st = Factor(pr, Ac, *P, loop.estimate_condition, &f, &out);
+    if (st == Status::kSuccess) st = SolveCorrection(pr, &f, res, &N, &out);
     if (st != Status::kSuccess) {
       out.status = st;
       return out;

@@ -184,13 +184,14 @@ Matrix StandardResidual(const RiccatiProblem& pr, const Matrix& P, const Matrix&
   return res;
 }
 
-Matrix ExtendedResidual(const RiccatiProblem& pr, const Matrix& P) {
+Matrix ExtendedResidual(const RiccatiProblem& pr, const Matrix& P, double* term_norms) {
   const Matrix& A = *pr.A;
   const Matrix& C = *pr.C;
   const Index n = pr.n, p = pr.p;
   const Matrix Ct = C.transpose();
   Dd res = Zero(n, n);
   Add(&res, *pr.Q, 1.0);
+  double norms = pr.Q->norm();
   const Dd AP = Product(A, P);
   Dd W, M;
   if (pr.continuous) {
@@ -198,15 +199,21 @@ Matrix ExtendedResidual(const RiccatiProblem& pr, const Matrix& P) {
     const Dd X = pr.E ? Product(AP, Matrix(pr.E->transpose())) : AP;
     Add(&res, X, 1.0);
     Add(&res, Transposed(X), 1.0);
+    norms += 2.0 * X.hi.norm();
     W = pr.E ? Product(Product(*pr.E, P), Ct) : Product(P, Ct);
     M = Zero(p, p);
     Add(&M, *pr.R, 1.0);
   } else {
-    Add(&res, Product(AP, Matrix(A.transpose())), 1.0);
+    const Dd T = Product(AP, Matrix(A.transpose()));
+    Add(&res, T, 1.0);
+    norms += T.hi.norm();
     if (pr.E) {
-      Add(&res, Product(Product(*pr.E, P), Matrix(pr.E->transpose())), -1.0);
+      const Dd T2 = Product(Product(*pr.E, P), Matrix(pr.E->transpose()));
+      Add(&res, T2, -1.0);
+      norms += T2.hi.norm();
     } else {
       Add(&res, P, -1.0);
+      norms += P.norm();
     }
     W = Product(AP, Ct);
     M = Product(Product(C, P), Ct);
@@ -216,7 +223,9 @@ Matrix ExtendedResidual(const RiccatiProblem& pr, const Matrix& P) {
   Matrix Md = Round(M);
   Symmetrize(&Md);
   const SymmetricSolve solver(Md);
-  Add(&res, GainTerm(W, M, solver), -1.0);
+  const Dd gain = GainTerm(W, M, solver);
+  Add(&res, gain, -1.0);
+  if (term_norms) *term_norms = norms + gain.hi.norm();
   Matrix r = Round(res);
   Symmetrize(&r);
   return r;
@@ -230,6 +239,18 @@ double RiccatiRelativeResidual(EquationKind kind, const Matrix& A, const Matrix&
   CheckHelperInput(A, C, R, P, S, E);
   RequireSize(Q, A.rows(), A.rows(), "Q");
   RequireFinite(Q, "Q");
+  double numerator = 0.0, denominator = 0.0;
+  internal::ContractResidual(kind == EquationKind::kContinuous, A, C, Q, R, P, S, E, &numerator,
+                             &denominator);
+  return denominator > 0 ? numerator / denominator : numerator;
+}
+
+namespace internal {
+
+void ContractResidual(bool continuous, const Matrix& A, const Matrix& C, const Matrix& Q,
+                      const Matrix& R, const Matrix& P, const Matrix* S, const Matrix* E,
+                      double* numerator, double* denominator) {
+  const EquationKind kind = continuous ? EquationKind::kContinuous : EquationKind::kDiscrete;
   const Matrix Ct = C.transpose();
   const Matrix AP = A * P;
   Matrix W;
@@ -253,9 +274,11 @@ double RiccatiRelativeResidual(EquationKind kind, const Matrix& A, const Matrix&
   if (S) W += *S;
   const Matrix gain = W * Eigen::PartialPivLU<Matrix>(M).solve(W.transpose());
   const Matrix res = lyap + Q - gain;
-  const double denom = norms + gain.norm() + Q.norm();
-  return denom > 0 ? res.norm() / denom : res.norm();
+  *numerator = res.norm();
+  *denominator = norms + gain.norm() + Q.norm();
 }
+
+}  // namespace internal
 
 Matrix RiccatiGain(EquationKind kind, const Matrix& A, const Matrix& C, const Matrix& R,
                    const Matrix& P, const Matrix* S, const Matrix* E) {

@@ -83,10 +83,12 @@ struct RiccatiSummary {
   int p = 0;            ///< measurements (rows of C)
   bool generalized = false;        ///< an E matrix was given
   bool cross_covariance = false;   ///< an S matrix was given
-  double relative_residual = std::numeric_limits<double>::quiet_NaN();  ///< docs/conventions.md
+  /// docs/conventions.md#riccati-equations; its numerator in double-double when the refinement
+  /// computed one (extended_residual), else in double.
+  double relative_residual = std::numeric_limits<double>::quiet_NaN();
   int iterations = 0;        ///< doubling or Newton iterations (0 for schur)
   int refinement_steps = 0;  ///< Newton corrections applied after the method
-  bool extended_residual = false;  ///< the refinement residual was double-double
+  bool extended_residual = false;  ///< the refinement (and relative_residual) used double-double
   double seconds = 0.0;
   /// sep(Omega) / ||Omega||_1 for the closed-loop Lyapunov operator Omega(X) = A_c X + X A_c^T
   /// (discrete A_c X A_c^T - X), estimated in its Schur basis; NaN when not estimated.

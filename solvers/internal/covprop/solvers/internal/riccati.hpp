@@ -6,6 +6,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -82,8 +83,15 @@ bool ClosedLoop(const RiccatiProblem& problem, const Matrix& P, Matrix* K, Matri
 /// Frobenius norms of its terms summed in *term_norms (optional).
 Matrix StandardResidual(const RiccatiProblem& problem, const Matrix& P, const Matrix& K,
                         double* term_norms = nullptr);
-/// The residual of the original equation in double-double, rounded (exactly symmetric).
-Matrix ExtendedResidual(const RiccatiProblem& problem, const Matrix& P);
+/// The residual of the original equation in double-double, rounded (exactly symmetric), with
+/// the Frobenius norms of its terms summed in *term_norms (optional).
+Matrix ExtendedResidual(const RiccatiProblem& problem, const Matrix& P,
+                        double* term_norms = nullptr);
+/// ||residual||_F of the original equation in double and the sum of its terms' norms (the
+/// contract residual of docs/conventions.md is their quotient).
+void ContractResidual(bool continuous, const Matrix& A, const Matrix& C, const Matrix& Q,
+                      const Matrix& R, const Matrix& P, const Matrix* S, const Matrix* E,
+                      double* numerator, double* denominator);
 
 /// One Newton correction loop on P (exactly symmetric on return).
 struct NewtonLoop {
@@ -92,6 +100,7 @@ struct NewtonLoop {
   bool line_search = false;
   bool extended = false;    ///< residual of the original equation in double-double
   bool refinement = true;   ///< stop (and undo the last step) as soon as the residual grows
+  bool estimate_condition = false;  ///< sep of each correction's closed-loop operator
 };
 struct NewtonOutcome {
   Status status = Status::kSuccess;
@@ -99,9 +108,16 @@ struct NewtonOutcome {
   int steps = 0;
   bool converged = false;
   /// ||residual||_F of the returned P in standard form, and the Frobenius norms of its terms
-  /// (double residual) or 0 (extended residual).
+  /// (of the original equation for the extended residual).
   double residual_norm = 0.0;
   double term_norms = 0.0;
+  /// When the last correction was undone (the usual end of a refinement at the rounding
+  /// level), the returned P's closed loop Ac was the operator of that correction: from its
+  /// Schur form, the eigenvalues and, with estimate_condition, sep and sep / ||Omega||_1.
+  bool have_closed_loop = false;
+  ComplexVector closed_loop_eigenvalues;
+  double sep = std::numeric_limits<double>::quiet_NaN();
+  double rcond = std::numeric_limits<double>::quiet_NaN();
 };
 NewtonOutcome RunNewton(const RiccatiProblem& problem, const NewtonLoop& loop, Matrix* P);
 
