@@ -273,6 +273,7 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
   if (want_condition < 0) want_condition = n <= options.condition_auto_limit ? 1 : 0;
   auto refine_and_check = [&]() -> bool {  // false: cancelled
     summary->refinement_steps = 0;
+    summary->rcond_estimate = sep = std::numeric_limits<double>::quiet_NaN();
     have_residual = false;
     have_closed_loop = false;
     if (mr.status == Status::kSuccess) {
@@ -283,8 +284,8 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
       if (loop.max_steps > 0) {
         refined = internal::RunNewton(pr, loop, P);
         summary->refinement_steps = refined.steps;
-        summary->extended_residual = loop.extended;
         have_residual = refined.status == Status::kSuccess;
+        summary->extended_residual = loop.extended && have_residual;
         if (refined.status == Status::kCancelled) {
           summary->status = refined.status;
           summary->message = refined.message;
