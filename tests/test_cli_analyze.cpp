@@ -18,6 +18,7 @@
 #include "cli_test_support.hpp"
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/models/model_file.hpp"
+#include "walk_and_gm_model.hpp"
 
 namespace covprop {
 namespace {
@@ -29,29 +30,9 @@ using test::ReadText;
 using test::RunResult;
 namespace fs = std::filesystem;
 
-const char* kModel = R"(name: walk_and_gm
-dt: 0.5
-duration: 10
-blocks:
-  - name: walk
-    type: custom
-    states: [x]
-    units: [m]
-    F: [[0.0]]
-    G: [[1.0]]
-    Qc: [[0.3]]
-    noises: [w]
-    initial_sigma: [2.0]
-  - name: gm
-    type: custom
-    states: [y]
-    units: [m/s]
-    F: [[-0.5]]
-    G: [[1.0]]
-    Qc: [[0.8]]
-    noises: [v]
-    initial_sigma: [0.1]
-)";
+const char* const kModel = test::kWalkAndGmModel;
+using test::GmVar;
+using test::WalkVar;
 
 std::vector<std::vector<std::string>> Csv(const std::string& text) {
   std::vector<std::vector<std::string>> rows;
@@ -65,11 +46,6 @@ std::vector<std::vector<std::string>> Csv(const std::string& text) {
     rows.push_back(fields);
   }
   return rows;
-}
-
-double WalkVar(double t) { return 4.0 + 0.3 * t; }
-double GmVar(double t) {  // tau = 2: e^{-t} P0 + (q tau / 2)(1 - e^{-t})
-  return std::exp(-t) * 0.01 + 0.8 * (1 - std::exp(-t));
 }
 
 class CliAnalyzeTest : public test::CliFixture {

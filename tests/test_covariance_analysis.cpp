@@ -18,40 +18,16 @@
 #include "covprop/core/error.hpp"
 #include "covprop/models/model_file.hpp"
 #include "covprop/models/trajectory.hpp"
+#include "walk_and_gm_model.hpp"
 
 namespace covprop {
 namespace {
 
-// x: random walk (q = 0.3, sigma0 = 2); y: Gauss-Markov with tau = 2 (F = -0.5, q = 0.8,
-// sigma0 = 0.1).
-const char* kModel = R"(name: walk_and_gm
-dt: 0.5
-duration: 10
-blocks:
-  - name: walk
-    type: custom
-    states: [x]
-    units: [m]
-    F: [[0.0]]
-    G: [[1.0]]
-    Qc: [[0.3]]
-    noises: [w]
-    initial_sigma: [2.0]
-  - name: gm
-    type: custom
-    states: [y]
-    units: [m/s]
-    F: [[-0.5]]
-    G: [[1.0]]
-    Qc: [[0.8]]
-    noises: [v]
-    initial_sigma: [0.1]
-)";
-
-double WalkVar(double t) { return 4.0 + 0.3 * t; }
-double GmP0Part(double t) { return std::exp(-t) * 0.01; }  // e^{-2t/tau} P0
-double GmNoisePart(double t) { return 0.8 * (1 - std::exp(-t)); }  // (q tau / 2)(1 - e^{-2t/tau})
-double GmVar(double t) { return GmP0Part(t) + GmNoisePart(t); }
+const char* const kModel = test::kWalkAndGmModel;
+using test::GmNoisePart;
+using test::GmP0Part;
+using test::GmVar;
+using test::WalkVar;
 
 // A one-state continuous model dx = f x dt + dw, E[w w'] = q.
 LinearModel Scalar(double f, double q) {

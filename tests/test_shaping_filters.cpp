@@ -615,6 +615,8 @@ TEST(ShapingFilterFactoryTest, BuildsEveryType) {
       {"dryden_lateral_first_order", dryden},
       {"dryden_vertical", dryden},
       {"dryden_lateral", dryden},
+      {"dryden_first_order", dryden},
+      {"dryden_second_order", dryden},
   };
   const std::vector<std::string> names = ShapingFilterTypeNames();
   EXPECT_EQ(names.size(), params.size());
@@ -714,6 +716,8 @@ std::map<std::string, NamedParameters> RegistryCases() {
       {"dryden_lateral_first_order", {dryden, {}}},
       {"dryden_vertical", {dryden, {}}},
       {"dryden_lateral", {dryden, {}}},
+      {"dryden_first_order", {dryden, {}}},
+      {"dryden_second_order", {dryden, {}}},
   };
 }
 
@@ -777,9 +781,10 @@ TEST(ShapingFilterRegistryTest, EveryTypeNameRoundTripsThroughTypeName) {
     const ShapingFilter f = MakeShapingFilter(name, given.scalars, given.lists);
     const std::string type = TypeName(f);
     EXPECT_EQ(type, canonical.count(name) ? canonical.at(name) : name);
-    // Built again from the name TypeName() gives (the Dryden forms by their axis name) and the
-    // parameters the filter holds: the same filter.
-    const std::string back = registered(type) ? type : name;
+    // Built again from the name TypeName() gives and the parameters the filter holds: the same
+    // filter.
+    ASSERT_TRUE(registered(type)) << type << " is not accepted by MakeShapingFilter";
+    const std::string& back = type;
     const NamedParameters held = ParametersOf(f);
     const ShapingFilter g = MakeShapingFilter(back, held.scalars, held.lists);
     EXPECT_EQ(g.index(), f.index());

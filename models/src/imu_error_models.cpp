@@ -1,5 +1,6 @@
 #include "covprop/models/imu_error_models.hpp"
 #include "covprop/core/error.hpp"
+#include "covprop/models/internal/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,11 +11,6 @@ namespace covprop {
 namespace {
 
 const char* const kAxis[3] = {"x", "y", "z"};
-
-bool Fail(std::string* error, const std::string& text) {
-  if (error != nullptr) *error = text;
-  return false;
-}
 
 bool NonNegativeFinite(double v) { return std::isfinite(v) && v >= 0.0; }
 
@@ -137,25 +133,25 @@ bool FromString(const std::string& text, ParameterProcessKind* kind) {
 }
 
 bool ParameterProcess::IsValid(std::string* error) const {
-  if (!NonNegativeFinite(sigma0)) return Fail(error, "sigma0 must be finite and >= 0");
+  if (!NonNegativeFinite(sigma0)) return Invalid(error, "sigma0 must be finite and >= 0");
   switch (kind) {
     case ParameterProcessKind::kRandomConstant:
       return true;
     case ParameterProcessKind::kRandomWalk:
-      if (!NonNegativeFinite(q)) return Fail(error, "q must be finite and >= 0");
+      if (!NonNegativeFinite(q)) return Invalid(error, "q must be finite and >= 0");
       return true;
     case ParameterProcessKind::kGaussMarkov:
       if (!(std::isfinite(sigma) && sigma > 0.0))
-        return Fail(error, "sigma must be finite and > 0");
-      if (!(std::isfinite(tau) && tau > 0.0)) return Fail(error, "tau must be finite and > 0");
+        return Invalid(error, "sigma must be finite and > 0");
+      if (!(std::isfinite(tau) && tau > 0.0)) return Invalid(error, "tau must be finite and > 0");
       return true;
     case ParameterProcessKind::kRandomRamp:
-      if (!NonNegativeFinite(q)) return Fail(error, "q must be finite and >= 0");
+      if (!NonNegativeFinite(q)) return Invalid(error, "q must be finite and >= 0");
       if (!NonNegativeFinite(sigma0_rate))
-        return Fail(error, "sigma0_rate must be finite and >= 0");
+        return Invalid(error, "sigma0_rate must be finite and >= 0");
       return true;
   }
-  return Fail(error, "unknown process kind");
+  return Invalid(error, "unknown process kind");
 }
 
 ParameterProcess ParameterProcess::Constant(double sigma0) {
@@ -194,7 +190,7 @@ ParameterProcess ParameterProcess::Ramp(double sigma0, double sigma0_rate, doubl
 namespace {
 bool CheckGroup(const ParameterProcess& p, const char* name, std::string* error) {
   std::string reason;
-  if (!p.IsValid(&reason)) return Fail(error, std::string(name) + ": " + reason);
+  if (!p.IsValid(&reason)) return Invalid(error, std::string(name) + ": " + reason);
   return true;
 }
 }  // namespace
@@ -205,7 +201,7 @@ bool AccelErrorConfig::IsValid(std::string* error) const {
       !CheckGroup(nonlinearity, "nonlinearity", error))
     return false;
   if (!NonNegativeFinite(white_noise_psd))
-    return Fail(error, "white_noise_psd must be finite and >= 0");
+    return Invalid(error, "white_noise_psd must be finite and >= 0");
   return true;
 }
 
@@ -219,14 +215,14 @@ bool GyroErrorConfig::IsValid(std::string* error) const {
       !CheckGroup(unbalance_trend, "unbalance_trend", error))
     return false;
   if (!NonNegativeFinite(white_noise_psd))
-    return Fail(error, "white_noise_psd must be finite and >= 0");
+    return Invalid(error, "white_noise_psd must be finite and >= 0");
   return true;
 }
 
 bool ImuErrorConfig::IsValid(std::string* error) const {
   std::string reason;
-  if (!accel.IsValid(&reason)) return Fail(error, "accel " + reason);
-  if (!gyro.IsValid(&reason)) return Fail(error, "gyro " + reason);
+  if (!accel.IsValid(&reason)) return Invalid(error, "accel " + reason);
+  if (!gyro.IsValid(&reason)) return Invalid(error, "gyro " + reason);
   return true;
 }
 

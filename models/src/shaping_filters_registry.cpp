@@ -102,6 +102,10 @@ const std::vector<FilterType>& Registry() {
       {"dryden_lateral_first_order", dryden, {}, {}, MakeDrydenFirstOrder},
       {"dryden_vertical", dryden, {}, {}, MakeDrydenSecondOrder},
       {"dryden_lateral", dryden, {}, {}, MakeDrydenSecondOrder},
+      // The axis-free names TypeName() reports (a Dryden struct does not record its axis), so
+      // that every TypeName() builds its filter again.
+      {"dryden_first_order", dryden, {}, {}, MakeDrydenFirstOrder},
+      {"dryden_second_order", dryden, {}, {}, MakeDrydenSecondOrder},
   };
   return table;
 }

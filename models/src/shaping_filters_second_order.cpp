@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "covprop/models/shaping_filters.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 #include "shaping_filters_internal.hpp"
 
 namespace covprop {
@@ -87,11 +88,11 @@ Matrix CompanionNoiseIntegral(double omega_n, double zeta, double T) {
   for (int j = kTerms - 1; j >= 0; --j)
     for (int k = kTerms - 1; k >= 0; --k) Z += v[j] * v[k].transpose() / double(j + k + 1);
   Z *= h;
-  Z = 0.5 * (Z + Z.transpose()).eval();
+  Symmetrize(&Z);
   for (int i = 0; i < doublings; ++i) {
     const Eigen::Matrix2d Phi = CompanionPhi(omega_n, zeta, h);
     Z = (Z + Phi * Z * Phi.transpose()).eval();
-    Z = 0.5 * (Z + Z.transpose()).eval();
+    Symmetrize(&Z);
     h *= 2.0;
   }
   return Z;
@@ -171,7 +172,7 @@ std::optional<Matrix> SecondOrderGaussMarkov::StationaryCovariance() const {
   const double s = zeta * omega_n;
   const Eigen::Vector2d d(1.0 / (4.0 * s * omega_n * omega_n), 1.0 / (4.0 * s));
   Matrix P = q * T * d.asDiagonal() * T.transpose();
-  P = 0.5 * (P + P.transpose()).eval();
+  Symmetrize(&P);
   return P;
 }
 
@@ -200,7 +201,7 @@ DiscreteModel SecondOrderGaussMarkov::Discrete(double dt) const {
   d.Phi = CompanionPhi(omega_n, zeta, dt);
   const Matrix T = b * Matrix::Identity(2, 2) + a * CompanionF(omega_n, zeta);
   d.Qd = q * T * CompanionNoiseIntegral(omega_n, zeta, dt) * T.transpose();
-  d.Qd = 0.5 * (d.Qd + d.Qd.transpose()).eval();
+  Symmetrize(&d.Qd);
   return d;
 }
 

@@ -9,6 +9,7 @@
 
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/internal/triangular.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop::internal {
 
@@ -131,8 +132,7 @@ void SolveBlockPair(bool cont, bool same_block, int mi, const double* Ti, const 
   Eigen::Map<Matrix> Ym(Y, mi, mj);
   const Eigen::Map<const Matrix> Tim(Ti, mi, mi), Tjm(Tj, mj, mj);
   if (same_block) {
-    for (int c = 0; c < mj; ++c)  // symmetrize (rounding of the two transformations)
-      for (int r = c + 1; r < mi; ++r) Ym(r, c) = Ym(c, r) = 0.5 * (Ym(r, c) + Ym(c, r));
+    Symmetrize(&Ym);  // rounding of the two transformations
     if (cont) SolveLyapunovTriangular(Tim, Ym, true);
     else SolveSteinTriangular(Tim, Ym, true);
   } else {
@@ -143,12 +143,10 @@ void SolveBlockPair(bool cont, bool same_block, int mi, const double* Ti, const 
   AddProduct(mi, mj, mi, 1.0, Ui, mi, false, Y, mi, false, Z, mi);
   std::fill(C, C + mm, 0.0);
   AddProduct(mi, mj, mj, 1.0, Z, mi, false, Uj, mj, true, C, mi);
-  if (same_block)
-    for (int c = 0; c < mj; ++c)
-      for (int r = c + 1; r < mi; ++r) {
-        const double v = 0.5 * (C[r + c * mi] + C[c + r * mi]);
-        C[r + c * mi] = C[c + r * mi] = v;
-      }
+  if (same_block) {
+    Eigen::Map<Matrix> Cm(C, mi, mj);
+    Symmetrize(&Cm);
+  }
 }
 
 }  // namespace covprop::internal

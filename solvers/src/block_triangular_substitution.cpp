@@ -10,6 +10,7 @@
 #include "covprop/core/error.hpp"
 #include "covprop/solvers/internal/block_triangular_kernels.hpp"
 #include "covprop/solvers/internal/schur.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop::internal {
 
@@ -418,12 +419,10 @@ bool BlockBackSubstitution::Solve(const Matrix& Q, const Nonzeros& q_nz, Matrix*
       } else {
         AddProduct(mi, mj, mi, 1.0, diag_A_.data() + diag_offset_[i], mi, false, V, mi, false,
                    C, mi);
-        if (i == j)
-          for (int c = 0; c < mj; ++c)
-            for (int r = c + 1; r < mi; ++r) {
-              const double v = 0.5 * (C[r + c * mi] + C[c + r * mi]);
-              C[r + c * mi] = C[c + r * mi] = v;
-            }
+        if (i == j) {
+          Eigen::Map<Matrix> Cm(C, mi, mj);
+          Symmetrize(&Cm);
+        }
       }
       SolvePair(i, j, C, work.data());
       if (cont) {

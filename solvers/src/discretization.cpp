@@ -185,85 +185,11 @@ void TaylorSeries(const Matrix& F, const Matrix& W, double dt, int order, Matrix
   *qd_out = std::move(qd);
 }
 
-// Union-find over state indices.
-struct DisjointSets {
-  explicit DisjointSets(Index n) : parent(static_cast<size_t>(n)) {
-    std::iota(parent.begin(), parent.end(), Index{0});
-  }
-  Index Find(Index i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  }
-  void Join(Index a, Index b) {
-    a = Find(a);
-    b = Find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
-  }
-  std::vector<Index> parent;
-};
-
-std::vector<std::vector<Index>> Groups(DisjointSets* sets, const std::vector<Index>& members) {
-  std::vector<std::vector<Index>> out;
-  std::vector<Index> slot(sets->parent.size(), -1);
-  for (Index i : members) {
-    const Index r = sets->Find(i);
-    if (slot[r] < 0) {
-      slot[r] = static_cast<Index>(out.size());
-      out.emplace_back();
-    }
-    out[slot[r]].push_back(i);
-  }
-  return out;
-}
-
-// Strongly connected components (Tarjan, iterative) of the directed graph j -> i for
-// F(i, j) != 0 restricted to `members`; returns comp id per member position.
+// Components (strongly connected, of the graph j -> i for F(i, j) != 0) of the states
+// `members`, per member position, in block-triangular order (core/internal/graph.hpp).
 std::vector<int> StronglyConnected(const Matrix& F, const std::vector<Index>& members) {
-  const int m = static_cast<int>(members.size());
-  std::vector<std::vector<int>> succ(m);
-  for (int a = 0; a < m; ++a)
-    for (int b = 0; b < m; ++b)
-      if (a != b && F(members[b], members[a]) != 0.0) succ[a].push_back(b);  // a drives b
-  std::vector<int> index(m, -1), low(m, 0), comp(m, -1), stack;
-  std::vector<char> on_stack(m, 0);
-  int counter = 0, ncomp = 0;
-  std::vector<std::pair<int, size_t>> call;
-  for (int root = 0; root < m; ++root) {
-    if (index[root] >= 0) continue;
-    call.push_back({root, 0});
-    index[root] = low[root] = counter++;
-    stack.push_back(root);
-    on_stack[root] = 1;
-    while (!call.empty()) {
-      auto& [v, it] = call.back();
-      if (it < succ[v].size()) {
-        const int w = succ[v][it++];
-        if (index[w] < 0) {
-          index[w] = low[w] = counter++;
-          stack.push_back(w);
-          on_stack[w] = 1;
-          call.push_back({w, 0});
-        } else if (on_stack[w]) {
-          low[v] = std::min(low[v], index[w]);
-        }
-      } else {
-        const int vv = v;
-        if (low[vv] == index[vv]) {
-          int w;
-          do {
-            w = stack.back();
-            stack.pop_back();
-            on_stack[w] = 0;
-            comp[w] = ncomp;
-          } while (w != vv);
-          ++ncomp;
-        }
-        call.pop_back();
-        if (!call.empty()) low[call.back().first] = std::min(low[call.back().first], low[vv]);
-      }
-    }
-  }
-  return comp;
+  return internal::StronglyConnectedComponents(internal::NonzeroPattern(F(members, members)))
+      .block_of;
 }
 
 double Cube(double x) { return x * x * x; }
@@ -326,16 +252,21 @@ int StructuredGroup(const Matrix& F, const Matrix& W, const std::vector<Index>& 
     for (Index x = 0; x < m; ++x) (in_hub[x] ? plan.hub : sources).push_back(idx[x]);
     if (plan.hub.empty() || sources.empty()) return plan;
     // Source groups: connected through F or W within the sources.
-    DisjointSets sets(F.rows());
+    internal::DisjointSets sets(static_cast<int>(F.rows()));
+    std::vector<char> is_source(static_cast<size_t>(F.rows()), 0);
+    for (Index i : sources) is_source[static_cast<size_t>(i)] = 1;
     for (Index i : sources)
       for (Index j : sources)
         if (i < j && (W(i, j) != 0.0 || W(j, i) != 0.0 || F(i, j) != 0.0 || F(j, i) != 0.0))
-          sets.Join(i, j);
+          sets.Unite(static_cast<int>(i), static_cast<int>(j));
     // Bin the groups: a bin of g source states costs (|a| + g)^3, so bins of about |a|/2
     // states minimize sum (|a| + g)^3 over the bins for a fixed total.
     const double a = static_cast<double>(plan.hub.size());
     const Index target = std::max<Index>(1, static_cast<Index>(plan.hub.size() / 2));
-    for (const auto& g : Groups(&sets, sources)) {
+    // The groups in the order of their smallest state (only sources are ever united, so a
+    // set is all sources or a single other state).
+    for (const std::vector<int>& g : sets.Sets()) {
+      if (!is_source[static_cast<size_t>(g.front())]) continue;
       if (plan.bins.empty() || static_cast<Index>(plan.bins.back().size()) >= target)
         plan.bins.emplace_back();
       plan.bins.back().insert(plan.bins.back().end(), g.begin(), g.end());

@@ -3,6 +3,7 @@
 /// The math and the stopping rules are in docs/iterative-methods.md.
 
 #include "covprop/solvers/internal/iterative.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -481,7 +482,7 @@ IterationResult CayleyContinuous(const Matrix& F, const Matrix& Q, double shift,
   const Matrix MQ = lu.solve(Q);
   Matrix Qc = (2.0 * p) * lu.solve(MQ.transpose()).transpose();
   const bool sym = IsExactlySymmetric(Q);
-  if (sym) Qc = 0.5 * (Qc + Qc.transpose()).eval();  // symmetric in exact arithmetic
+  if (sym) Symmetrize(&Qc);  // symmetric in exact arithmetic
   if (!Ac.allFinite() || !Qc.allFinite()) {
     result.message = who + ": non-finite Cayley transform (p = " + Num(p) + ")";
     return result;

@@ -10,6 +10,7 @@
 #include "covprop/core/extended_precision.hpp"
 #include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/lyapunov_impl.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop {
 
@@ -52,7 +53,7 @@ void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool s
     const bool large = !(dnorm <= kLargeCorrection * P->norm());  // NaN counts as large
     if (large) before = *P;
     *P += D;
-    if (symmetric) *P = (0.5 * (*P + P->transpose())).eval();  // eval: no aliasing
+    if (symmetric) Symmetrize(P);
     bool last = k + 1 == steps || dnorm <= std::numeric_limits<double>::epsilon() * P->norm();
     if (large || !last) {
       Matrix next = residual(*P);

@@ -299,7 +299,8 @@ using ShapingListParameters = std::map<std::string, std::vector<double>>;
 ///  - "sinusoid": sigma, omega0
 ///  - "ar": list coefficients; sigma_w
 ///  - "dryden_longitudinal", "dryden_vertical_first_order", "dryden_lateral_first_order"
-///    (DrydenFirstOrder), "dryden_vertical", "dryden_lateral" (DrydenSecondOrder):
+///    (DrydenFirstOrder), "dryden_vertical", "dryden_lateral" (DrydenSecondOrder), and the
+///    axis-free "dryden_first_order", "dryden_second_order" that TypeName() reports:
 ///    sigma, length_scale, airspeed
 /// Throws covprop::InputError naming the type or key: unknown type, unknown key, missing
 /// key, a list given where a scalar is expected (or vice versa), a non-finite value, and
@@ -315,7 +316,8 @@ std::vector<std::string> ShapingFilterRequiredKeys(const std::string& type);
 std::vector<std::string> ShapingFilterOptionalKeys(const std::string& type);
 
 /// The canonical type name of a filter ("gauss_markov", "dryden_vertical" is reported as
-/// "dryden_second_order" since the struct does not record the axis, ...).
+/// "dryden_second_order" since the struct does not record the axis, ...); MakeShapingFilter()
+/// accepts every name this returns.
 std::string TypeName(const ShapingFilter& filter);
 bool IsValid(const ShapingFilter& filter, std::string* error);
 /// False for random walk, random ramp, triple integrator, undamped driven second order and
