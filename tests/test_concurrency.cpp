@@ -45,6 +45,7 @@ Results Compute(unsigned seed) {
   const Matrix Q = test::RandomPsd(30, 4, seed + 7);
   LyapunovOptions lo;
   lo.method = LyapunovMethod::kBartelsStewart;
+  lo.num_threads = 1;
   EXPECT_EQ(SolveLyapunov(EquationKind::kContinuous, F, Q, &r.lyap_c, lo).status,
             Status::kSuccess);
   const Matrix A = test::RandomStableDiscrete(30, seed + 3);
@@ -108,6 +109,7 @@ TEST(Concurrency, OneSolverObjectPerThreadReusedForManyRightHandSides) {
   std::vector<Matrix> alone(Qs.size()), together(Qs.size());
   LyapunovOptions lo;
   lo.method = LyapunovMethod::kBartelsStewart;  // serial inside: the threads are the concurrency
+  lo.num_threads = 1;
   {
     LyapunovSolver solver(EquationKind::kContinuous, lo);
     solver.compute(F);

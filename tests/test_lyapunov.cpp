@@ -10,6 +10,7 @@
 #include <unsupported/Eigen/KroneckerProduct>
 #include <vector>
 
+#include "covprop/core/error.hpp"
 #include "covprop/solvers/lyapunov.hpp"
 #include "test_support.hpp"
 
@@ -84,9 +85,30 @@ TEST(LyapunovOptions, Validation) {
   o.refinement_steps = -2;
   EXPECT_FALSE(o.IsValid(&why));
   o = {};
+  o.num_threads = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("num_threads"), std::string::npos);
+  EXPECT_THROW(LyapunovSolver(kC, o), InputError);
+  o = {};
   o.estimate_condition = 2;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_THROW(LyapunovSolver(kC, o), std::invalid_argument);
+}
+
+// The thread count changes where the work runs, not the result: serial and parallel solves
+// (the double-double refinement residual runs on TBB) give the same bits.
+TEST(LyapunovOptions, ThreadCountDoesNotChangeTheResult) {
+  const Matrix A = test::RandomStableContinuous(40, 11);
+  const Matrix Q = test::RandomPsd(40, 5, 12);
+  LyapunovOptions serial, parallel;
+  serial.method = parallel.method = LyapunovMethod::kBartelsStewart;
+  serial.refinement_steps = parallel.refinement_steps = 1;
+  serial.num_threads = 1;
+  parallel.num_threads = 2;
+  Matrix P1, P2;
+  ASSERT_EQ(SolveLyapunov(kC, A, Q, &P1, serial).status, Status::kSuccess);
+  ASSERT_EQ(SolveLyapunov(kC, A, Q, &P2, parallel).status, Status::kSuccess);
+  EXPECT_EQ(P1, P2);
 }
 
 // ---- seed examples and closed forms ---------------------------------------------------------

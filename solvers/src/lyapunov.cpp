@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "covprop/core/internal/threads.hpp"
 #include "covprop/core/internal/validation.hpp"
 #include "covprop/solvers/block_triangular.hpp"
 #include "covprop/solvers/internal/hammarling.hpp"
@@ -252,7 +253,7 @@ LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
   if (E) impl().E = *E;
   else impl().E.resize(0, 0);
   impl().generalized = E != nullptr;
-  impl().Analyze();
+  internal::WithThreads(impl().options.num_threads, [&] { impl().Analyze(); });
   impl().computed = true;
   impl().compute_seconds = Seconds(start);
   impl().analysis.seconds = impl().compute_seconds;
@@ -267,11 +268,16 @@ Status LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
     throw InputError("Q must be " + std::to_string(impl().n) + " x " +
                                 std::to_string(impl().n));
   // (Q's finiteness is checked in Impl::Solve: by the block solver from its nonzeros, or densely.)
-  if (P == &Q) {  // the solution overwrites Q, which the refinement and the residual still read
-    const Matrix q = Q;
-    return impl().Solve(q, P, impl().options.method);
-  }
-  return impl().Solve(Q, P, impl().options.method);
+  Status status = Status::kSuccess;
+  internal::WithThreads(impl().options.num_threads, [&] {
+    if (P == &Q) {  // the solution overwrites Q, which the refinement and the residual still read
+      const Matrix q = Q;
+      status = impl().Solve(q, P, impl().options.method);
+    } else {
+      status = impl().Solve(Q, P, impl().options.method);
+    }
+  });
+  return status;
 }
 
 Status LyapunovSolver::solveFactor(const Matrix& B, Matrix* L) {
@@ -279,7 +285,10 @@ Status LyapunovSolver::solveFactor(const Matrix& B, Matrix* L) {
   if (B.rows() != impl().n)
     throw InputError("B must have " + std::to_string(impl().n) + " rows");
   RequireFinite(B, "B");
-  return impl().SolveFactor(B, L);
+  Status status = Status::kSuccess;
+  internal::WithThreads(impl().options.num_threads,
+                        [&] { status = impl().SolveFactor(B, L); });
+  return status;
 }
 
 Status LyapunovSolver::info() const { return impl().last_status; }

@@ -1,6 +1,7 @@
 // Names of the dense Lyapunov/Stein vocabulary (equation kinds, methods) and the validation of
 // LyapunovOptions (lyapunov.hpp).
 #include "covprop/solvers/lyapunov.hpp"
+#include "covprop/core/internal/threads.hpp"
 
 #include <cmath>
 #include <string>
@@ -63,6 +64,8 @@ bool LyapunovOptions::IsValid(std::string* error) const {
   if (condition_auto_limit < 0) return fail("condition_auto_limit must be >= 0");
   if (!(singularity_tolerance >= 0.0 && singularity_tolerance < 1.0))
     return fail("singularity_tolerance must be in [0, 1) (0 = default)");
+  std::string threads;
+  if (!internal::ValidThreadCount(num_threads, &threads)) return fail(threads);
   return true;
 }
 

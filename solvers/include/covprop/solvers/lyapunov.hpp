@@ -84,6 +84,10 @@ struct LyapunovOptions {
   /// (discrete). 0 means the default 64 n eps.
   double singularity_tolerance = 0.0;
 
+  /// Threads for the solver's parallel parts (the double-double residual of the refinement,
+  /// the block-triangular solve): 0 all cores (TBB's default), 1 serial, k at most k [0].
+  int num_threads = 0;
+
   /// True when the options are consistent; otherwise false and a one-line reason.
   bool IsValid(std::string* error) const;
 };
