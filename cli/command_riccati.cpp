@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "command_riccati_low_rank.hpp"
 #include "commands.hpp"
 #include "common.hpp"
 #include "covprop/core/error.hpp"
@@ -24,6 +25,7 @@ namespace {
 struct RiccatiArgs {
   std::string kind, a_path, c_path, q_path, r_path, s_path, e_path;
   std::string output, gain_path, posterior_path;
+  std::string b_path, factor_path;  // the low-rank form (command_riccati_low_rank.cpp)
   std::string method = "auto";
   bool json = false;
   bool report = false;
@@ -90,7 +92,35 @@ std::string SummaryJson(const RiccatiSummary& s, const RiccatiArgs& args) {
   FailBadInput(what);
 }
 
+// With --b the Q positional is absent: the third positional is R.
+int RunRiccatiLowRankForm(const RiccatiArgs& args) {
+  if (!args.r_path.empty())
+    FailBadInput("with --b B.mtx (Q = B B') give A.mtx C.mtx R.mtx, not Q.mtx: '" +
+                 args.r_path + "' is one positional too many");
+  if (!args.s_path.empty()) FailBadInput("--s: the low-rank form --b has S = 0");
+  if (!args.output.empty()) FailBadInput("-o: the low-rank form --b writes Z (--factor), not P");
+  if (!args.posterior_path.empty())
+    FailBadInput("--posterior is only defined for discrete equations (the filtered covariance)");
+  RiccatiLowRankArgs lr;
+  lr.kind = args.kind;
+  lr.a_path = args.a_path;
+  lr.c_path = args.c_path;
+  lr.r_path = args.q_path;
+  lr.b_path = args.b_path;
+  lr.e_path = args.e_path;
+  lr.factor_path = args.factor_path;
+  lr.gain_path = args.gain_path;
+  lr.method = args.method;
+  lr.json = args.json;
+  lr.report = args.report;
+  return RunRiccatiLowRank(lr);
+}
+
 int RunRiccati(const RiccatiArgs& args) {
+  if (!args.b_path.empty()) return RunRiccatiLowRankForm(args);
+  if (!args.factor_path.empty()) FailBadInput("--factor needs --b B.mtx (the low-rank form)");
+  if (args.r_path.empty())
+    FailBadInput("missing R.mtx: give A.mtx C.mtx Q.mtx R.mtx (or A.mtx C.mtx R.mtx --b B.mtx)");
   EquationKind kind;
   if (!FromString(args.kind, &kind))
     FailBadInput("unknown equation kind '" + args.kind + "' (expected continuous or discrete)");
@@ -183,13 +213,20 @@ CommandAction SetupRiccati(CLI::App* cmd) {
   cmd->add_option("C.mtx", args->c_path, "the p x n measurement matrix C")
       ->required()
       ->check(NonEmptyFileName);
-  cmd->add_option("Q.mtx", args->q_path, "the n x n process noise covariance Q (symmetric)")
+  cmd->add_option("Q.mtx", args->q_path,
+                  "the n x n process noise covariance Q (symmetric); absent with --b")
       ->required()
       ->check(NonEmptyFileName);
   cmd->add_option("R.mtx", args->r_path,
                   "the p x p measurement noise covariance R (positive definite; discrete: "
                   "semidefinite allowed)")
-      ->required()
+      ->check(NonEmptyFileName);
+  cmd->add_option("--b", args->b_path,
+                  "low-rank form (continuous, S = 0, sparse A and E): Q = B B' with the n x m "
+                  "B; then the positionals are A.mtx C.mtx R.mtx and Z goes to --factor")
+      ->check(NonEmptyFileName);
+  cmd->add_option("--factor", args->factor_path,
+                  "with --b: write the n x r factor Z, P ~ Z Z', to this file")
       ->check(NonEmptyFileName);
   cmd->add_option("--s", args->s_path, "n x p cross-covariance S = E[w v']")
       ->check(NonEmptyFileName);
@@ -204,7 +241,7 @@ CommandAction SetupRiccati(CLI::App* cmd) {
                   "discrete: write the filtered covariance P - P C' (C P C' + R)^-1 C P")
       ->check(NonEmptyFileName);
   cmd->add_option("--method", args->method,
-                  "method: " + Join(RiccatiMethodNames()) + " (default auto)");
+                  "method: " + Join(RiccatiMethodNames()) + " (default auto); with --b: radi");
   cmd->add_flag("--json", args->json,
                 "print a JSON summary on standard output (after the matrix if it goes there)");
   cmd->add_flag("--report", args->report, "print the solver's full report on standard error");
