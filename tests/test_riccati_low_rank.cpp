@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SparseCore>
 
 #include "covprop/core/cancel.hpp"
@@ -217,8 +218,9 @@ TEST(LowRankRiccati, UnstableButDetectable) {
   // Two unstable modes of A, seen by the measurements: the stabilizing solution exists and RADI
   // (mirrored shifts) finds it.
   Problem p = RandomProblem(40, 2, 3, 5, false);
-  p.A.coeffRef(0, 0) += 0.0;
   for (int i = 0; i < 2; ++i) p.A.coeffRef(i, i) = std::abs(p.A.coeffRef(i, i)) * 0.5;
+  const Eigen::EigenSolver<Matrix> eig{Matrix(p.A), false};
+  ASSERT_GT(eig.eigenvalues().real().maxCoeff(), 0.0);  // A really is unstable
   LowRankRiccatiOptions o;
   o.tolerance = 1e-13;
   Matrix Z;
