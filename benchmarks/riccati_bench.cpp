@@ -8,10 +8,20 @@
 ///   both        C = H (p x n, N(0, 1)),  Q = B B^T (B = K / sqrt(n)),  R = I
 /// SB02OD solves the regulator equation; the filter equation is its dual: A -> A^T, B = C^T,
 /// L = S = 0. Its solution is checked against the contract residual once, in set-up.
+///
+/// Low rank: `riccati/low-rank/rail1357` times RADI (SolveLowRankRiccati, the defaults of
+/// `covprop riccati continuous ... --b`, exact residual included) on the Oberwolfach rail model
+/// n = 1357 (A, B, C, E; R = I), and in the same iterations the low-rank Lyapunov solve of the
+/// same model (SolveLowRankLyapunov, the defaults of `covprop lyap continuous ... --b`) as the
+/// baseline: counters `lyap_s`, `ratio` (RADI time / Lyapunov time), `relative_residual`. The
+/// rail files are not in the repository (docs/references.md#data): looked for in
+/// $COVPROP_RAIL_DIR or ../shared/data/rail; the case is skipped with an error without them.
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <utility>
@@ -20,6 +30,9 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_support.hpp"
+#include "covprop/core/matrix_market.hpp"
+#include "covprop/solvers/low_rank.hpp"
+#include "covprop/solvers/low_rank_riccati.hpp"
 #include "covprop/solvers/riccati.hpp"
 
 extern "C" {
@@ -133,7 +146,69 @@ void RunCovprop(benchmark::State& state, EquationKind kind, RiccatiMethod method
   state.counters["diff_vs_sb02od"] = (P - reference).norm() / reference.norm();
 }
 
+struct RailFilter {
+  bool found = false;
+  SparseMatrix A, E;
+  Matrix B, C, R;
+};
+
+const RailFilter& Rail1357() {
+  static const RailFilter rail = [] {
+    namespace fs = std::filesystem;
+    RailFilter r;
+    fs::path dir;
+    if (const char* env = std::getenv("COVPROP_RAIL_DIR")) dir = env;
+    const fs::path here = fs::path(__FILE__).parent_path();
+    for (const fs::path& p : {here / "../../shared/data/rail", fs::path("../shared/data/rail")})
+      if (dir.empty() && fs::exists(p)) dir = p;
+    if (dir.empty() || !fs::exists(dir / "rail_1357_C.mtx")) return r;
+    r.A = ReadMatrixMarketSparse((dir / "rail_1357_A.mtx").string());
+    r.E = ReadMatrixMarketSparse((dir / "rail_1357_E.mtx").string());
+    r.B = ReadMatrixMarket((dir / "rail_1357_B.mtx").string());
+    r.C = ReadMatrixMarket((dir / "rail_1357_C.mtx").string());
+    r.R = Matrix::Identity(r.C.rows(), r.C.rows());
+    r.found = true;
+    return r;
+  }();
+  return rail;
+}
+
+void RunLowRankRail(benchmark::State& state) {
+  const RailFilter& m = Rail1357();
+  if (!m.found)
+    return state.SkipWithError(
+        "rail data not found ($COVPROP_RAIL_DIR or ../shared/data/rail; docs/references.md#data)");
+  using Clock = std::chrono::steady_clock;
+  Matrix Z, Zl;
+  LowRankRiccatiSummary s;
+  LowRankSummary l;
+  double lyap = 0.0, radi = 0.0;
+  for (auto _ : state) {
+    auto t0 = Clock::now();
+    l = SolveLowRankLyapunov(EquationKind::kContinuous, m.A, m.B, &Zl, {}, &m.E);
+    lyap += std::chrono::duration<double>(Clock::now() - t0).count();
+    t0 = Clock::now();
+    s = SolveLowRankRiccati(EquationKind::kContinuous, m.A, m.B, m.C, m.R, &Z, {}, &m.E);
+    const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+    radi += t;
+    state.SetIterationTime(t);
+  }
+  if (s.status != Status::kSuccess || l.status != Status::kSuccess)
+    return state.SkipWithError((s.BriefReport() + "; " + l.BriefReport()).c_str());
+  const double k = static_cast<double>(state.iterations());
+  state.counters["lyap_s"] = lyap / k;
+  state.counters["ratio"] = radi / lyap;
+  state.counters["relative_residual"] = s.relative_residual;
+  state.counters["rank"] = s.rank;
+  state.counters["iterations"] = s.iterations;
+  state.counters["lyap_iterations"] = l.iterations;
+}
+
 int RegisterAll() {
+  benchmark::RegisterBenchmark("riccati/low-rank/rail1357", RunLowRankRail)
+      ->UseManualTime()
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(3);
   int max_n = 500;
   if (const char* env = std::getenv("COVPROP_BENCH_MAX_N"); env && *env) max_n = std::atoi(env);
   std::vector<int> sizes;
