@@ -65,7 +65,9 @@ struct LowRankRiccatiSummary {
   /// kSuccess; kNotConverged (the cap was reached: slow convergence, or no stabilizing
   /// solution); kSingular (A + s E singular for a shift and a perturbed one);
   /// kNumericalFailure (non-finite values, a failed factorization, unbounded growth of the
-  /// residual, no usable shifts).
+  /// residual, no usable shifts); kCancelled (the process-wide cancellation flag);
+  /// kOutOfMemory. No stabilizing solution cannot be proven here: it ends as kNotConverged or
+  /// kNumericalFailure (the dense SolveRiccati names the modes).
   Status status = Status::kSuccess;
   std::string message;  ///< one line: why it failed; empty on success
   int n = 0;
