@@ -30,6 +30,7 @@
 #include "covprop/solvers/low_rank.hpp"
 #include "covprop/solvers/lyapunov.hpp"
 #include "covprop/solvers/propagation.hpp"
+#include "covprop/solvers/riccati.hpp"
 #include "covprop/solvers/square_root.hpp"
 // models
 #include "covprop/models/augmentation.hpp"
@@ -42,6 +43,7 @@
 // analysis
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/analysis/error_budget.hpp"
+#include "covprop/analysis/filter_steady_state.hpp"
 #include "covprop/analysis/monte_carlo.hpp"
 #include "covprop/analysis/output_spectrum.hpp"
 #include "covprop/analysis/spectral_estimation.hpp"
