@@ -2,6 +2,7 @@
 // regulator form X = E^T X (I + G X)^{-1} E + H of the symplectic pencil; the filter equation
 // is its dual (E = At^T, G = C^T R^{-1} C, H = Qt) and H_k -> P. Continuous equations are
 // first mapped to that form by a Cayley transform. docs/riccati.md#doubling.
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -27,33 +28,98 @@ double Rcond(const Eigen::PartialPivLU<Matrix>& lu) {
   return lu.rcond();
 }
 
+// M^{-T} b from the LU of M (Eigen's transposed solve; no second factorization).
+Matrix SolveTransposed(const Eigen::PartialPivLU<Matrix>& lu, const Matrix& b) {
+  Matrix x(b.rows(), b.cols());
+  lu.template _solve_impl_transposed<false>(b, x);
+  return x;
+}
+
+// G = L D L^T with L n x r, D r x r symmetric: the doubling's G while its rank r is small
+// (G_0 = C^T R^{-1} C has rank p, and each step at most doubles it).
+struct LowRank {
+  Matrix L, D;
+};
+
+// L with C^T R^{-1} C = L L^T (L = C^T L_R^{-T}, R = L_R L_R^T).
+Matrix MeasurementFactor(const RiccatiProblem& pr) {
+  return pr.r_llt.matrixL().solve(*pr.C).transpose();
+}
+
 // The Cayley transform of the Hamiltonian [Ar, -G; -H, -Ar^T] with shift gamma > 0, with
 // Ar = At^T, Ag = Ar - gamma I and Kg = Ag^T + H Ag^{-1} G:
 //   E0 = I + 2 gamma Kg^{-T},  G0 = 2 gamma Kg^{-T} G Ag^{-T},  H0 = 2 gamma Kg^{-1} H Ag^{-1}.
 // It maps the closed-loop eigenvalues l (Re l < 0) to (l + gamma)/(l - gamma), inside the unit
-// disc. False when Ag or Kg is too ill-conditioned to invert (rcond below 1e-10).
-bool Cayley(const RiccatiProblem& pr, const Matrix& Hq, double gamma, Matrix* E, Matrix* G,
-            Matrix* H, double* rcond) {
+// disc. G = Lg Lg^T has rank p, so G0 = 2 gamma U V^T (U = Kg^{-T} Lg, V = Ag^{-1} Lg) is kept
+// as L D L^T, L an orthonormal basis of range(V) and D = 2 gamma (L^T U)(L^T V)^T: two LUs and
+// about 7 n^3 flops. False when Ag or Kg is too ill-conditioned to invert (rcond below 1e-10).
+bool Cayley(const RiccatiProblem& pr, const Matrix& Hq, const Matrix& Lg, double gamma,
+            Matrix* E, LowRank* G, Matrix* H, double* rcond) {
   const Index n = pr.n;
-  const Matrix I = Matrix::Identity(n, n);
-  const Matrix Ag = pr.At.transpose() - gamma * I;
+  Matrix Ag = pr.At.transpose();
+  Ag.diagonal().array() -= gamma;
   const Eigen::PartialPivLU<Matrix> lu_a(Ag);
   *rcond = Rcond(lu_a);
   if (!(*rcond > 1e-10)) return false;
-  const Matrix X1 = lu_a.solve(pr.G);  // Ag^{-1} G
+  const Matrix V = lu_a.solve(Lg);  // Ag^{-1} Lg
   Matrix Kg = Ag.transpose();
-  Kg.noalias() += Hq * X1;
+  Kg.noalias() += (Hq * V) * Lg.transpose();
   const Eigen::PartialPivLU<Matrix> lu_k(Kg);
   *rcond = std::min(*rcond, Rcond(lu_k));
   if (!(*rcond > 1e-10)) return false;
-  const Eigen::PartialPivLU<Matrix> lu_kt(Kg.transpose()), lu_at(Ag.transpose());
-  *E = I + 2.0 * gamma * Matrix(lu_kt.solve(I));
-  *G = 2.0 * gamma * Matrix(lu_kt.solve(Matrix(X1.transpose())));
-  const Matrix Z = lu_at.solve(Hq).transpose();  // H Ag^{-1}
+  *E = SolveTransposed(lu_k, Matrix::Identity(n, n));  // Kg^{-T}
+  const Matrix U = *E * Lg;
+  *E *= 2.0 * gamma;
+  E->diagonal().array() += 1.0;
+  const Matrix Z = SolveTransposed(lu_a, Hq).transpose();  // H Ag^{-1}
   *H = 2.0 * gamma * Matrix(lu_k.solve(Z));
-  Symmetrize(G);
   Symmetrize(H);
-  return E->allFinite() && G->allFinite() && H->allFinite();
+  // Orthonormal basis of range(V) (rank-revealing: a rank-deficient C gives fewer columns).
+  const Eigen::ColPivHouseholderQR<Matrix> qr(V);
+  const Index r = qr.rank();
+  G->L = Matrix(qr.householderQ()).leftCols(r);
+  G->D = 2.0 * gamma * ((G->L.transpose() * U) * (G->L.transpose() * V).transpose());
+  Symmetrize(&G->D);
+  return E->allFinite() && G->D.allFinite() && G->L.allFinite() && H->allFinite();
+}
+
+// One doubling step with G = L D L^T (docs/riccati.md#doubling, low-rank phase): with
+// S = L^T H L, M = I + D S and X = L^T H E, the Woodbury form of W^{-1} = (I + G H)^{-1} gives
+//   E' = E E - (E L) M^{-1} D X,   H' = H + E^T H E - X^T M^{-1} D X,
+//   G' = [L, E L] blkdiag(D, M^{-1} D) [L, E L]^T,
+// about 5 n^3 + 9 r n^2 flops instead of 15 n^3. False when M is singular.
+bool LowRankStep(Matrix* E, LowRank* G, Matrix* H, Matrix* Hn) {
+  const Index n = E->rows(), r = G->L.cols();
+  const Matrix Z = *H * *E;  // H E
+  Matrix S;
+  SymmetricProductAtB(*E, Z, &S);
+  *Hn = *H + S;
+  Matrix En = *E * *E;
+  if (r == 0) {
+    E->swap(En);
+    return true;
+  }
+  const Matrix HL = *H * G->L;
+  Matrix M = G->D * (G->L.transpose() * HL);
+  M.diagonal().array() += 1.0;
+  const Eigen::PartialPivLU<Matrix> lu(M);
+  if (!(Rcond(lu) > kEps)) return false;
+  const Matrix X = G->L.transpose() * Z;   // L^T H E, r x n
+  const Matrix Y = lu.solve(G->D * X);     // M^{-1} D X
+  SymmetricProductAtB(X, Y, &S);
+  *Hn -= S;
+  const Matrix EL = *E * G->L;
+  En.noalias() -= EL * Y;
+  Matrix Dn = Matrix::Zero(2 * r, 2 * r);
+  Dn.topLeftCorner(r, r) = G->D;
+  Dn.bottomRightCorner(r, r) = lu.solve(G->D);  // M^{-1} D, symmetric in exact arithmetic
+  Symmetrize(&Dn);
+  Matrix Ln(n, 2 * r);
+  Ln << G->L, EL;
+  G->L.swap(Ln);
+  G->D.swap(Dn);
+  E->swap(En);
+  return true;
 }
 
 }  // namespace
@@ -74,7 +140,9 @@ MethodResult SolveDoubling(const RiccatiProblem& pr, const RiccatiOptions& optio
   }
   Matrix Hq = pr.Qt;
   if (regularization > 0.0) Hq.diagonal().array() += regularization;
+  const Matrix Lg = MeasurementFactor(pr);
   Matrix E, G, H;
+  LowRank F;  // G while its rank is small
   if (pr.continuous) {
     // gamma about the size of the balanced Hamiltonian's eigenvalues; retried when Ag or Kg
     // is ill-conditioned (gamma close to an eigenvalue).
@@ -84,7 +152,7 @@ MethodResult SolveDoubling(const RiccatiProblem& pr, const RiccatiOptions& optio
     bool ok = false;
     double rcond = 0.0;
     for (int attempt = 0; attempt < 6 && !ok; ++attempt) {
-      ok = Cayley(pr, Hq, gamma, &E, &G, &H, &rcond);
+      ok = Cayley(pr, Hq, Lg, gamma, &E, &F, &H, &rcond);
       if (!ok) gamma *= attempt % 2 ? 0.37 : 2.9;
     }
     if (!ok) {
@@ -97,44 +165,60 @@ MethodResult SolveDoubling(const RiccatiProblem& pr, const RiccatiOptions& optio
                                 std::to_string(rcond) + ")");
   } else {
     E = pr.At.transpose();
-    G = pr.G;
+    F.L = Lg;
+    F.D = Matrix::Identity(Lg.cols(), Lg.cols());
     H = Hq;
   }
+  // Low-rank steps while r <= n/2 (beyond, the full step is cheaper), then G is formed.
+  bool low_rank = 2 * F.L.cols() <= n;
+  if (!low_rank) SymmetricProductXYt(Matrix(F.L * F.D), F.L, &G);
   const Matrix I = Matrix::Identity(n, n);
-  Matrix W, Y1, Y2, T;
+  Matrix W, Y1, Y2, T, Hn;
   for (int k = 0; k < options.max_iterations; ++k) {
     if (CancellationRequested()) {
       result.status = Status::kCancelled;
       result.message = "cancelled";
       break;
     }
-    W = I;
-    W.noalias() += G * H;
-    const Eigen::PartialPivLU<Matrix> lu(W);
-    if (!(Rcond(lu) > kEps)) {
+    if (low_rank && 2 * F.L.cols() > n) {
+      SymmetricProductXYt(Matrix(F.L * F.D), F.L, &G);
+      low_rank = false;
+    }
+    bool regular = true;
+    if (low_rank) {
+      regular = LowRankStep(&E, &F, &H, &Hn);
+    } else {
+      W = I;
+      W.noalias() += G * H;
+      const Eigen::PartialPivLU<Matrix> lu(W);
+      regular = Rcond(lu) > kEps;
+      if (regular) {
+        Y1 = lu.solve(E);  // (I + G H)^{-1} E
+        Y2 = lu.solve(G);  // (I + G H)^{-1} G, symmetric: G (I + H G)^{-1}
+        // E^T (H Y1) and (E Y2) E^T are symmetric: only their upper panels are formed (exactly
+        // symmetric results).
+        T.noalias() = H * Y1;
+        Matrix S;
+        SymmetricProductAtB(E, T, &S);
+        Hn = H + S;
+        T.noalias() = E * Y2;
+        SymmetricProductXYt(T, E, &S);
+        G += S;
+        T.noalias() = E * Y1;
+        E.swap(T);
+      }
+    }
+    if (!regular) {
       result.status = Status::kNumericalFailure;
       result.message = "doubling broke down: I + G_k H_k is singular at step " +
                        std::to_string(k + 1);
       break;
     }
-    Y1 = lu.solve(E);  // (I + G H)^{-1} E
-    Y2 = lu.solve(G);  // (I + G H)^{-1} G, symmetric: G (I + H G)^{-1}
-    // E^T (H Y1) and (E Y2) E^T are symmetric: only their upper panels are formed (exactly
-    // symmetric results).
-    T.noalias() = H * Y1;
-    Matrix S;
-    SymmetricProductAtB(E, T, &S);
-    Matrix Hn = H + S;
-    T.noalias() = E * Y2;
-    SymmetricProductXYt(T, E, &S);
-    G += S;
-    T.noalias() = E * Y1;
-    E.swap(T);
     ++result.iterations;
     const double hn = Hn.norm();
     const double change = (Hn - H).norm();
     H.swap(Hn);
-    if (!std::isfinite(hn) || !E.allFinite() || !G.allFinite()) {
+    if (!std::isfinite(hn) || !E.allFinite() || (low_rank ? !F.D.allFinite() : !G.allFinite())) {
       result.status = Status::kNumericalFailure;
       result.message = "doubling diverged (a non-finite iterate at step " +
                        std::to_string(k + 1) + ")";

@@ -180,11 +180,17 @@ NewtonOutcome RunNewton(const RiccatiProblem& pr, const NewtonLoop& loop, Matrix
       out.converged = true;
     out.residual_norm = rnorm;
     out.term_norms = terms;
+    const double previous_norm = last;
     last = rnorm;
     last_terms = terms;
     // Refinement at the rounding level of the residual: another correction could not help.
-    const bool settled = loop.refinement && k > 0 &&
-                         rnorm <= 4.0 * std::numeric_limits<double>::epsilon() * terms;
+    // Refinement at the rounding floor of the residual's evaluation (4 eps times its terms in
+    // double-double, n eps in double), or a kept correction that reduced it less than 4-fold:
+    // another (simplified) correction would gain little.
+    const double floor = (loop.extended ? 4.0 : static_cast<double>(pr.n)) *
+                         std::numeric_limits<double>::epsilon() * terms;
+    const bool settled =
+        loop.refinement && k > 0 && (rnorm <= floor || rnorm > 0.25 * previous_norm);
     if (k >= loop.max_steps || rnorm == 0.0 || out.converged || settled) {
       out.have_closed_loop = current();
       return out;

@@ -55,7 +55,7 @@ struct RiccatiOptions {
   /// Condition estimate and forward-error bound: -1 automatic (n <= condition_auto_limit), 0
   /// off, 1 on. A few closed-loop Lyapunov solves in the Schur basis.
   int estimate_condition = -1;
-  int condition_auto_limit = 500;
+  int condition_auto_limit = 400;
   /// 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k threads (the
   /// double-double residual; BLAS threads are OpenBLAS's own). Results never depend on it.
   int num_threads = 0;
