@@ -1,5 +1,4 @@
 // `covprop allan`: theory CSV against the closed form, data CSV with bounds and a fit whose
-// TODO(allan): not yet run (the tool was not rebuilt in the first session); enable after a run.
 // model file reloads, bad input exits 2 with one line.
 #include <gtest/gtest.h>
 
@@ -36,7 +35,7 @@ std::vector<std::vector<double>> ReadCsv(const std::string& text, std::string* h
 
 class CliAllanTest : public test::CliFixture {};
 
-TEST_F(CliAllanTest, DISABLED_TheoryOfGaussMarkovModel) {
+TEST_F(CliAllanTest, TheoryOfGaussMarkovModel) {
   const std::string model = std::string(COVPROP_SOURCE_DIR) + "/examples/models/gauss_markov.yaml";
   const RunResult r = Run({"allan", model, "--output", "bias.y", "--tau-min", "30", "--tau-max",
                            "3000", "--points", "7"});
@@ -54,7 +53,7 @@ TEST_F(CliAllanTest, DISABLED_TheoryOfGaussMarkovModel) {
   }
 }
 
-TEST_F(CliAllanTest, DISABLED_DataWithFitAndModelFile) {
+TEST_F(CliAllanTest, DataWithFitAndModelFile) {
   // White rate noise of PSD q sampled at 100 Hz: AVAR = q / tau.
   const double q = 4e-6, rate = 100.0;
   std::mt19937_64 gen(7);
@@ -87,7 +86,7 @@ TEST_F(CliAllanTest, DISABLED_DataWithFitAndModelFile) {
   EXPECT_NEAR(th[0][1] * 0.01, rows[0][6] * rows[0][0], 1e-6 * th[0][1] * 0.01);
 }
 
-TEST_F(CliAllanTest, DISABLED_BadInputExitsTwo) {
+TEST_F(CliAllanTest, BadInputExitsTwo) {
   std::ofstream(PathOf("d.csv")) << "1\n2\n3\n4\n5\n";
   for (const std::vector<std::string>& args :
        std::vector<std::vector<std::string>>{{"allan", PathOf("d.csv")},
