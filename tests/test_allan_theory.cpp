@@ -88,8 +88,9 @@ TEST(AllanTheory, GaussMarkovFromZeroInitialCovarianceReachesTheStationaryValue)
   ExpectRelative(s.avar, [&](double t) { return GaussMarkovAvar(0.02, 5.0, t); }, kTaus, 1e-10);
 }
 
-// TODO(allan): the doubling does not settle for the undamped oscillator, see docs/allan.md#status.
-TEST(AllanTheory, DISABLED_SinusoidClosedForm) {
+// Closed form of a random-phase sinusoid of rms sigma (amplitude sigma sqrt 2), derived twice
+// in docs/allan.md#theory (second difference of theta; PSD integral of the spectral lines).
+TEST(AllanTheory, SinusoidClosedForm) {
   const double sigma = 0.3, w0 = 2.0;
   const std::vector<double> tau = {0.01, 0.5, 1.0, 2.9, 7.0, 100.0};
   const AllanTheorySummary s = OfFilter(Sinusoid{sigma, w0}, tau);
@@ -112,9 +113,7 @@ TEST(AllanTheory, RandomConstantHasNone) {
   for (double a : s.avar) EXPECT_LE(std::abs(a), 1e-25);
 }
 
-// TODO(allan): fails at large tau (the ramp term is lost next to the oscillator), see
-// docs/allan.md#status.
-TEST(AllanTheory, DISABLED_IndependentProcessesAdd) {
+TEST(AllanTheory, IndependentProcessesAdd) {
   // y = white + rate random walk + Gauss–Markov + sinusoid + ramp, stacked independently.
   LinearModel m = ToLinearModel(WhiteNoise{1e-4}, "wn");
   const std::vector<ShapingFilter> parts = {RandomWalk{2e-7}, FirstOrderGaussMarkov{1e-3, 40.0},
@@ -163,27 +162,48 @@ void GaussLegendre(int n, std::vector<double>* x, std::vector<double>* w) {
   }
 }
 
-// AVAR from the PSD: (4 / (pi tau)) int_0^X Psi(2 x / tau) sin^4 x / x^2 dx.
-double AvarFromPsd(const std::function<double(double)>& psd, double tau, double X) {
-  std::vector<double> gx, gw;
-  GaussLegendre(16, &gx, &gw);
-  const double width = M_PI / 2.0;
+// 16-point Gauss–Legendre rule on [a, b].
+double Panel(const std::function<double(double)>& fn, double a, double b) {
+  static std::vector<double> gx, gw;
+  if (gx.empty()) GaussLegendre(16, &gx, &gw);
   double sum = 0.0;
-  for (double a = 0.0; a < X; a += width) {
-    double panel = 0.0;
-    for (size_t i = 0; i < gx.size(); ++i) {
-      const double x = a + 0.5 * width * (gx[i] + 1.0);
-      const double s = std::sin(x);
-      panel += gw[i] * psd(2.0 * x / tau) * s * s * s * s / (x * x);
-    }
-    sum += 0.5 * width * panel;
-  }
+  for (size_t i = 0; i < gx.size(); ++i) sum += gw[i] * fn(a + 0.5 * (b - a) * (gx[i] + 1.0));
+  return 0.5 * (b - a) * sum;
+}
+
+// Adaptive bisection until the panel and its halves agree to `tol` (absolute, or rounding):
+// the panels shrink to the width of a resonance or corner wherever the integrand has one.
+double Adaptive(const std::function<double(double)>& fn, double a, double b, double whole,
+                double tol, int depth = 0) {
+  const double mid = 0.5 * (a + b);
+  const double left = Panel(fn, a, mid), right = Panel(fn, mid, b);
+  const double diff = std::abs(left + right - whole);
+  if (diff <= tol || diff <= 1e-14 * std::abs(whole) || depth >= 30) return left + right;
+  return Adaptive(fn, a, mid, left, tol, depth + 1) + Adaptive(fn, mid, b, right, tol, depth + 1);
+}
+
+// AVAR from the PSD: (4 / (pi tau)) int_0^inf Psi(2 x / tau) sin^4 x / x^2 dx. Panels of
+// pi/2 (the oscillation of sin^4) refined adaptively up to X; beyond X, sin^4 is replaced by
+// its mean 3/8 (the oscillating rest integrates to O(Psi(2X/tau)/X^2), below 1e-12 of the
+// total here) and x = X/u maps the tail onto (0, 1].
+double AvarFromPsd(const std::function<double(double)>& psd, double tau) {
+  const double X = 1e4, width = M_PI / 2.0;
+  auto fn = [&](double x) {
+    const double s = std::sin(x);
+    return psd(2.0 * x / tau) * s * s * s * s / (x * x);
+  };
+  double rough = 0.0;
+  for (double a = 0.0; a < X; a += width) rough += Panel(fn, a, a + width);
+  const double tol = 1e-13 * rough * width / X;  // summed over the panels: 1e-13 of the total
+  double sum = 0.0;
+  for (double a = 0.0; a < X; a += width)
+    sum += Adaptive(fn, a, a + width, Panel(fn, a, a + width), tol);
+  auto tail = [&](double u) { return u == 0.0 ? 0.0 : 0.375 * psd(2.0 * X / (u * tau)) / X; };
+  for (int k = 0; k < 8; ++k) sum += Panel(tail, k / 8.0, (k + 1) / 8.0);
   return 4.0 / (M_PI * tau) * sum;
 }
 
-// TODO(allan): the quadrature does not resolve the resonance peaks yet (1e-3 differences), see
-// docs/allan.md#status.
-TEST(AllanTheory, DISABLED_AgreesWithThePsdIntegral) {
+TEST(AllanTheory, AgreesWithThePsdIntegral) {
   const std::vector<ShapingFilter> filters = {
       FirstOrderGaussMarkov{0.5, 2.0}, SecondOrderGaussMarkov::FromSigma(0.4, 3.0, 0.3),
       SecondOrderGaussMarkov::FromSigma(0.4, 0.5, 1.7), DrydenSecondOrder{1.0, 300.0, 60.0}};
@@ -192,10 +212,35 @@ TEST(AllanTheory, DISABLED_AgreesWithThePsdIntegral) {
     const AllanTheorySummary s = OfFilter(f, tau);
     ASSERT_EQ(s.status, Status::kSuccess) << s.message;
     for (size_t i = 0; i < tau.size(); ++i) {
-      const double q = AvarFromPsd([&](double w) { return PowerSpectralDensity(f, w); }, tau[i],
-                                   2e4);
-      EXPECT_NEAR(s.avar[i], q, 1e-8 * q) << TypeName(f) << " tau " << tau[i];
+      const double q = AvarFromPsd([&](double w) { return PowerSpectralDensity(f, w); }, tau[i]);
+      EXPECT_NEAR(s.avar[i], q, 1e-10 * q) << TypeName(f) << " tau " << tau[i];
     }
+  }
+}
+
+TEST(AllanTheory, SinusoidWithoutRandomPhaseIsNotStationary) {
+  // P0 = diag(sigma^2, 0) (a cosine of random amplitude, fixed phase): the second difference's
+  // variance oscillates with t, so no tau but those where g vanishes has a stationary value.
+  const Sinusoid f{0.3, 2.0};
+  const LinearModel m = ToLinearModel(f, "b");
+  Matrix P0 = Matrix::Zero(2, 2);
+  P0(0, 0) = 0.09;
+  const AllanTheorySummary s = TheoreticalAllanVariance(m, P0, "b.y", {0.5, 1.0, 7.0});
+  EXPECT_EQ(s.status, Status::kNotApplicable);
+  for (double a : s.avar) EXPECT_TRUE(std::isnan(a));
+  // Its stationary P0 with a stable Gauss–Markov stacked beside it is fine.
+  const LinearModel both = Stack(m, ToLinearModel(FirstOrderGaussMarkov{0.1, 3.0}, "gm"));
+  Matrix Pb = Matrix::Zero(3, 3);
+  Pb.topLeftCorner(2, 2) = InitialCovariance(f);
+  Pb(2, 2) = 0.01;
+  const Vector h = both.H.colwise().sum().transpose();
+  const AllanTheorySummary t = TheoreticalAllanVariance(both, Pb, h, 0.0, {0.5, 7.0});
+  ASSERT_EQ(t.status, Status::kSuccess) << t.message;
+  for (size_t i = 0; i < 2; ++i) {
+    const double tau = t.tau[i], x = tau;  // w0 tau / 2 with w0 = 2
+    const double want = 2.0 * 0.09 * std::pow(std::sin(x), 4) / (x * x) +
+                        GaussMarkovAvar(0.1, 3.0, tau);
+    EXPECT_NEAR(t.avar[i], want, 1e-10 * want);
   }
 }
 

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include <complex>
+
 #include <Eigen/Eigenvalues>
 #include <tbb/parallel_for.h>
 
@@ -36,7 +38,6 @@ bool AllanTheoryOptions::IsValid(std::string* error) const {
     if (error) *error = why;
     return false;
   };
-  if (max_doublings < 1 || max_doublings > 200) return fail("max_doublings must be in [1, 200]");
   if (!(tolerance > 0.0 && tolerance <= 1e-3)) return fail("tolerance must be in (0, 1e-3]");
   if (!internal::ValidThreadCount(num_threads, error)) return false;
   return true;
@@ -50,14 +51,123 @@ std::vector<double> AllanTheorySummary::adev() const {
 
 namespace {
 
+using CMatrix = Eigen::MatrixXcd;
+using Complex = std::complex<double>;
+
+// A X + X B^H = C for upper-triangular A (p x p) and B (q x q), in place (back substitution
+// from the bottom-right corner). False when some A(i,i) + conj(B(j,j)) vanishes.
+bool SolveTriangularSylvesterH(const CMatrix& A, const CMatrix& B, CMatrix* C) {
+  CMatrix& X = *C;
+  for (Eigen::Index i = A.rows() - 1; i >= 0; --i)
+    for (Eigen::Index j = B.rows() - 1; j >= 0; --j) {
+      Complex v = X(i, j);
+      for (Eigen::Index k = i + 1; k < A.rows(); ++k) v -= A(i, k) * X(k, j);
+      for (Eigen::Index l = j + 1; l < B.rows(); ++l) v -= X(i, l) * std::conj(B(j, l));
+      const Complex d = A(i, i) + std::conj(B(j, j));
+      if (d == Complex(0.0)) return false;
+      X(i, j) = v / d;
+    }
+  return true;
+}
+
+// A Y - Y B = C for upper-triangular A, B with disjoint spectra, in place.
+void SolveTriangularSylvester(const CMatrix& A, const CMatrix& B, CMatrix* C) {
+  CMatrix& Y = *C;
+  for (Eigen::Index i = A.rows() - 1; i >= 0; --i)
+    for (Eigen::Index j = 0; j < B.rows(); ++j) {
+      Complex v = Y(i, j);
+      for (Eigen::Index k = i + 1; k < A.rows(); ++k) v -= A(i, k) * Y(k, j);
+      for (Eigen::Index l = 0; l < j; ++l) v += Y(i, l) * B(l, j);
+      Y(i, j) = v / (A(i, i) - B(j, j));
+    }
+}
+
+// The tau-independent part of the theory: F = V diag(T_s, T_m) V^{-1} with T_s the stable
+// modes (Re lambda < -delta) and T_m the rest (complex Schur form, reordered by Givens swaps,
+// then decoupled by a Sylvester equation). P_inf is the limit covariance: the stationary
+// covariance of the stable modes and their stationary cross-covariance with the others, and
+// P0 projected on the marginal modes (which never forget it); Pm0, Wm: P0 and W projected on
+// the marginal modes, for the stationarity check (docs/allan.md#theory).
+struct ModeSplit {
+  Matrix P_inf;
+  Matrix Pm0, Wm;
+  Eigen::Index marginal = 0;
+  bool ok = true;
+};
+
+ModeSplit SplitModes(const Matrix& F, const Matrix& W, const Matrix& P0) {
+  const Eigen::Index n = F.rows();
+  ModeSplit out;
+  const double delta = 1e-9 * std::max(1.0, F.cwiseAbs().maxCoeff());
+  Eigen::ComplexSchur<CMatrix> schur(CMatrix(F.cast<Complex>()));
+  CMatrix T = schur.matrixT(), U = schur.matrixU();
+  auto stable = [&](Eigen::Index i) { return T(i, i).real() < -delta; };
+  // Bubble the stable eigenvalues to the top; each swap is the unitary similarity whose first
+  // column is the eigenvector of the 2 x 2 block for its lower eigenvalue.
+  for (bool swapped = true; swapped;) {
+    swapped = false;
+    for (Eigen::Index k = 0; k + 1 < n; ++k) {
+      if (stable(k) || !stable(k + 1)) continue;
+      const Complex t11 = T(k, k), t22 = T(k + 1, k + 1);
+      Eigen::Vector2cd v(T(k, k + 1), t22 - t11);
+      v.normalize();
+      Eigen::Matrix2cd G;
+      G << v(0), -std::conj(v(1)), v(1), std::conj(v(0));
+      T.middleRows(k, 2) = (G.adjoint() * T.middleRows(k, 2)).eval();
+      T.middleCols(k, 2) = (T.middleCols(k, 2) * G).eval();
+      U.middleCols(k, 2) = (U.middleCols(k, 2) * G).eval();
+      T(k + 1, k) = 0.0;
+      T(k, k) = t22;
+      T(k + 1, k + 1) = t11;
+      swapped = true;
+    }
+  }
+  Eigen::Index s = 0;
+  while (s < n && stable(s)) ++s;
+  const Eigen::Index m = n - s;
+  out.marginal = m;
+  const CMatrix Ts = T.topLeftCorner(s, s), Tm = T.bottomRightCorner(m, m);
+  // Decouple: Ts Y - Y Tm = -T_sm; V = U [[I, Y], [0, I]], V^{-1} = [[I, -Y], [0, I]] U^H.
+  CMatrix Y = -T.topRightCorner(s, m);
+  SolveTriangularSylvester(Ts, Tm, &Y);
+  const CMatrix Us = U.leftCols(s), Um = U.rightCols(m);
+  const CMatrix Vs = Us, Vm = Us * Y + Um;
+  const CMatrix Ls = Us.adjoint() - Y * Um.adjoint(), Lm = Um.adjoint();
+  const CMatrix Wc = W.cast<Complex>(), P0c = P0.cast<Complex>();
+  // Stationary covariance of the stable modes and their cross-covariance with the others:
+  // Ts P + P Ts^H + Ls W Ls^H = 0, Ts X + X Tm^H + Ls W Lm^H = 0 (both converge as t grows).
+  CMatrix Pss = -(Ls * Wc * Ls.adjoint());
+  CMatrix Xsm = -(Ls * Wc * Lm.adjoint());
+  out.ok = SolveTriangularSylvesterH(Ts, Ts, &Pss) && SolveTriangularSylvesterH(Ts, Tm, &Xsm);
+  const CMatrix Pmm = Lm * P0c * Lm.adjoint();
+  const CMatrix Pc = Vs * Pss * Vs.adjoint() + Vs * Xsm * Vm.adjoint() +
+                     Vm * Xsm.adjoint() * Vs.adjoint() + Vm * Pmm * Vm.adjoint();
+  out.P_inf = Pc.real();
+  out.P_inf = (0.5 * (out.P_inf + out.P_inf.transpose())).eval();
+  const Matrix Pi_m = (Vm * Lm).real();  // spectral projector on the marginal modes
+  out.Pm0 = Pi_m * P0 * Pi_m.transpose();
+  out.Pm0 = (0.5 * (out.Pm0 + out.Pm0.transpose())).eval();
+  out.Wm = Pi_m * W * Pi_m.transpose();
+  out.Wm = (0.5 * (out.Wm + out.Wm.transpose())).eval();
+  if (!out.P_inf.allFinite() || !out.Pm0.allFinite() || !out.Wm.allFinite()) out.ok = false;
+  return out;
+}
+
 struct PointResult {
   double avar = std::numeric_limits<double>::quiet_NaN();
   bool converged = false;
 };
 
-// One tau: augmented Van Loan for [x; theta], then the limit of g P(T) g' by doubling T.
-PointResult AllanAt(const Matrix& Aaug, const Matrix& Waug, const Matrix& P0, double tau,
-                    double t_min, const AllanTheoryOptions& options) {
+// g P g' and its rounding scale |g| |P| |g|'.
+double Quadratic(const Eigen::RowVectorXd& g, const Matrix& P, double* scale) {
+  *scale += (g.cwiseAbs() * P.cwiseAbs() * g.cwiseAbs().transpose())(0, 0);
+  return (g * P * g.transpose())(0, 0);
+}
+
+// One tau: augmented Van Loan for [x; theta] gives g and Var N; g P_inf g' the rest. The
+// marginal modes' share must not depend on t: checked at t = tau and 64 tau.
+PointResult AllanAt(const Matrix& Aaug, const Matrix& Waug, const ModeSplit& split, double tau,
+                    const AllanTheoryOptions& options) {
   const Eigen::Index n = Aaug.rows() - 1;
   const DiscretizationSummary d = Discretize(Aaug, Waug, tau);
   const Matrix& Pa = d.Phi;
@@ -73,41 +183,29 @@ PointResult AllanAt(const Matrix& Aaug, const Matrix& Waug, const Matrix& P0, do
     out.converged = std::isfinite(out.avar);
     return out;
   }
+  if (!split.ok) return out;
   // g = h Psi(tau) (Phi_x - I); h Psi(tau) is the theta row of the augmented Phi.
-  Matrix Phi = Pa.topLeftCorner(n, n);
-  Matrix W = Qa.topLeftCorner(n, n);
-  Matrix PhiMinusI = Phi;
+  Matrix PhiMinusI = Pa.topLeftCorner(n, n);
   PhiMinusI.diagonal().array() -= 1.0;
   const Eigen::RowVectorXd g = Pa.row(n).head(n) * PhiMinusI;
-  Matrix P = P0;
-  double s = (g * P * g.transpose())(0, 0);
-  double T = 0.0, step = tau;
-  int quiet = 0;
-  for (int k = 0; k < options.max_doublings; ++k) {
-    P = (Phi * P * Phi.transpose() + W).eval();
-    P = (0.5 * (P + P.transpose())).eval();
-    T += step;
-    const double s_new = (g * P * g.transpose())(0, 0);
-    if (!std::isfinite(s_new)) return out;
-    const double change = std::abs(s_new - s);
-    s = s_new;
-    // What rounding can resolve in g P g' (an exactly invariant P0 of a noise-free oscillator
-    // still moves by that much under the computed Phi).
-    const double floor = 64.0 * std::numeric_limits<double>::epsilon() *
-                         (g.cwiseAbs() * P.cwiseAbs() * g.cwiseAbs().transpose())(0, 0);
-    const double total = std::abs(s) + var_noise + floor / options.tolerance;
-    quiet = change <= options.tolerance * total ? quiet + 1 : 0;
-    if (quiet >= 2 && T >= t_min) {
-      out.converged = true;
-      break;
+  double scale = 0.0;
+  const double s = Quadratic(g, split.P_inf, &scale);
+  if (split.marginal > 0) {
+    const double f0 = Quadratic(g, split.Pm0, &scale);
+    for (double t : {tau, 64.0 * tau}) {
+      const DiscretizationSummary dm = Discretize(Aaug.topLeftCorner(n, n), split.Wm, t);
+      const Matrix Pm = dm.Phi * split.Pm0 * dm.Phi.transpose() + dm.Qd;
+      double sc = 0.0;
+      const double ft = Quadratic(g, Pm, &sc);
+      const double floor = 1e3 * std::numeric_limits<double>::epsilon() * (scale + sc);
+      if (!std::isfinite(ft) ||
+          std::abs(ft - f0) > options.tolerance * (std::abs(s) + var_noise) + floor)
+        return out;
     }
-    W = (W + Phi * W * Phi.transpose()).eval();
-    Phi = (Phi * Phi).eval();
-    step *= 2.0;
   }
   out.avar = (s + var_noise) / (2.0 * tau * tau);
-  if (!out.converged || !std::isfinite(out.avar))
-    out.avar = std::numeric_limits<double>::quiet_NaN();
+  out.converged = std::isfinite(out.avar);
+  if (!out.converged) out.avar = std::numeric_limits<double>::quiet_NaN();
   return out;
 }
 
@@ -142,14 +240,8 @@ AllanTheorySummary TheoreticalAllanVariance(const LinearModel& model, const Matr
     Wa.topLeftCorner(n, n) = 0.5 * (W + W.transpose());
   }
   Wa(n, n) = r;
-  // Stable modes must have forgotten P0: T at least 40 of their time constants.
-  double t_min = 0.0;
-  if (n > 0) {
-    const Eigen::VectorXcd eig = Eigen::EigenSolver<Matrix>(model.F, false).eigenvalues();
-    const double scale = std::max(1.0, model.F.cwiseAbs().maxCoeff());
-    for (Eigen::Index i = 0; i < eig.size(); ++i)
-      if (eig(i).real() < -1e-12 * scale) t_min = std::max(t_min, 40.0 / -eig(i).real());
-  }
+  ModeSplit split;
+  if (n > 0) split = SplitModes(model.F, Wa.topLeftCorner(n, n), P0);
 
   AllanTheorySummary out;
   out.tau = tau;
@@ -157,7 +249,7 @@ AllanTheorySummary TheoreticalAllanVariance(const LinearModel& model, const Matr
   internal::WithThreads(options.num_threads, [&] {
     tbb::parallel_for(size_t{0}, tau.size(), [&](size_t i) {
       if (CancellationRequested()) return;
-      points[i] = AllanAt(A, Wa, P0, tau[i], t_min, options);
+      points[i] = AllanAt(A, Wa, split, tau[i], options);
     });
   });
   out.avar.resize(tau.size());

@@ -8,9 +8,10 @@
 ///     = \frac{g(\tau)\, P_\infty\, g(\tau)^T + \mathrm{Var}\,N(\tau)}{2\tau^2}, \f]
 /// with \f$g = h\Psi(\tau)(e^{F\tau} - I)\f$, \f$\Psi(\tau) = \int_0^\tau e^{Fs}ds\f$, N the
 /// part of the second difference driven by the noise inside the two windows, and
-/// \f$P_\infty\f$ the limit of the state covariance propagated from P0 (noise-free marginal
-/// modes, such as random constants, ramp slopes and sinusoids, keep their P0; random walks are
-/// annihilated by g; stable modes forget P0). An output whose Allan variance grows with t (a
+/// \f$P_\infty\f$ the limit of the state covariance propagated from P0: stable modes get their
+/// stationary covariance (a triangular Lyapunov equation after a reordered complex Schur
+/// split), marginal modes (random constants, ramp slopes, sinusoids) keep their P0, random
+/// walks are annihilated by g. An output whose Allan variance grows with t (a
 /// random walk of the rate's slope, an unstable mode) gets NaN and Status::kNotApplicable.
 
 #include <string>
@@ -30,11 +31,11 @@ std::vector<double> LogTauGrid(double tau_min, double tau_max, int points);
 
 /// Options of TheoreticalAllanVariance(); defaults are what `covprop allan` uses.
 struct AllanTheoryOptions {
-  /// Most doublings of the horizon T over which the covariance is propagated to its limit
-  /// (T reaches 2^max_doublings tau), in [1, 200].
-  int max_doublings = 80;
-  /// Relative change of the total below which the limit counts as reached, in (0, 1e-3].
-  double tolerance = 1e-14;
+  /// Stationarity check: the share of the marginal modes (Re lambda >= -1e-9 max(1, |F|max):
+  /// random walks, constants, ramps, oscillators, unstable modes) in the second difference's
+  /// variance may change between t = 0, tau and 64 tau by at most this fraction of the total
+  /// (plus rounding); otherwise the entry is NaN. In (0, 1e-3].
+  double tolerance = 1e-9;
   /// Threads over the tau grid (0 = TBB's default); results do not depend on it.
   int num_threads = 0;
   bool IsValid(std::string* error) const;
@@ -46,7 +47,7 @@ struct AllanTheorySummary {
   /// entries NaN); kCancelled when cancellation was requested.
   Status status = Status::kSuccess;
   std::string message;                 ///< one line: why not kSuccess
-  std::string method = "van-loan";     ///< augmented Van Loan integrals + doubling
+  std::string method = "van-loan";     ///< augmented Van Loan integrals + mode split
   double seconds = 0.0;
   std::vector<std::string> warnings;
   std::vector<double> tau;             ///< s
