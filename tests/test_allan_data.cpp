@@ -151,6 +151,39 @@ TEST(AllanData, EdfLimits) {
   EXPECT_NEAR(hi, 10.0 / 3.24697278, 1e-6);
 }
 
+// Exact EDF 2 E[A]^2 / Var A of the overlapping estimator A = mean of z_j^2 over the M = N - 2m
+// Gaussian second differences z_j = sum_p c_p w_{j+p} of unit white w: with r(k) the kernel's
+// autocorrelation, EDF = M^2 r(0)^2 / sum_{|k|<M} (M - |k|) r(k)^2. White rate noise: c = (-1 x m,
+// +1 x m) acting on the rates; random walk of rate: the rates' increments w, c_p = min(p, 2m - p).
+double ExactEdf(int alpha, long long n_phase, int m) {
+  std::vector<double> c(2 * m);
+  for (int p = 0; p < 2 * m; ++p) c[p] = alpha == 0 ? (p < m ? -1.0 : 1.0) : std::min(p, 2 * m - p);
+  const long long M = n_phase - 2 * m;
+  double num = 0.0, den = 0.0;
+  for (int k = 0; k < 2 * m && k < M; ++k) {
+    double r = 0.0;
+    for (int p = 0; p + k < 2 * m; ++p) r += c[p] * c[p + k];
+    if (k == 0) num = static_cast<double>(M) * M * r * r;
+    den += (k == 0 ? 1.0 : 2.0) * static_cast<double>(M - k) * r * r;
+  }
+  return num / den;
+}
+
+TEST(AllanData, EdfAgainstTheExactGaussianValue) {
+  // The NIST SP 1065 / Howe–Allan–Barnes approximations (docs/allan.md#confidence-intervals):
+  // white rate noise within 1 % of the exact value; random walk of rate within 8 % for
+  // N >= 10 m (the simple formula tends to N/m, the exact value to N/(1.079 m), Greenhall &
+  // Riley's asymptote) and 11 % low at N = 5 m.
+  for (long long n : {1001LL, 100001LL})
+    for (int m : {1, 2, 4, 16, 64, 200}) {
+      EXPECT_NEAR(AllanEdf(0, n, m) / ExactEdf(0, n, m), 1.0, 0.01) << n << " " << m;
+      EXPECT_NEAR(AllanEdf(-2, n, m) / ExactEdf(-2, n, m), 1.0, 10 * m <= n ? 0.08 : 0.12)
+          << n << " " << m;
+    }
+  EXPECT_NEAR(ExactEdf(-2, 1000001, 500) * 500 / 1e6, 1.0 / 1.079, 2e-3);
+  EXPECT_NEAR(ExactEdf(0, 1000001, 500) * 500 / 1e6, 1.5, 2e-3);
+}
+
 TEST(AllanData, BadOptionsAndTooFewSamples) {
   AllanDataOptions o;
   EXPECT_THROW(OverlappingAllanVariance(*AllanMatrixSource(Matrix::Ones(10, 1)), o), InputError);
