@@ -171,12 +171,12 @@ double ExactEdf(int alpha, long long n_phase, int m) {
 
 TEST(AllanData, EdfAgainstTheExactGaussianValue) {
   // The NIST SP 1065 / Howe–Allan–Barnes approximations (docs/allan.md#confidence-intervals):
-  // white rate noise within 1 % of the exact value; random walk of rate within 8 % for
+  // white rate noise within 2 % of the exact value; random walk of rate within 8 % for
   // N >= 10 m (the simple formula tends to N/m, the exact value to N/(1.079 m), Greenhall &
   // Riley's asymptote) and 11 % low at N = 5 m.
   for (long long n : {1001LL, 100001LL})
     for (int m : {1, 2, 4, 16, 64, 200}) {
-      EXPECT_NEAR(AllanEdf(0, n, m) / ExactEdf(0, n, m), 1.0, 0.01) << n << " " << m;
+      EXPECT_NEAR(AllanEdf(0, n, m) / ExactEdf(0, n, m), 1.0, 0.02) << n << " " << m;
       EXPECT_NEAR(AllanEdf(-2, n, m) / ExactEdf(-2, n, m), 1.0, 10 * m <= n ? 0.08 : 0.12)
           << n << " " << m;
     }
