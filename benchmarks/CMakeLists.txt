@@ -1,5 +1,5 @@
 # covprop-bench: covprop's dense Lyapunov methods against SLICOT SB03MD/SB03OD and LAPACK, plus
-# discretization and propagation (see docs/benchmarks.md;
+# discretization, propagation and the Allan variance of recorded data (allan_bench.cpp; see docs/benchmarks.md;
 # scripts/bench builds, runs and writes the report). SLICOT is linked here only, never into the
 # library.
 find_package(benchmark REQUIRED)

@@ -60,9 +60,8 @@ AllanDataSummary Simulated(std::uint64_t seed) {
   return OverlappingAllanVariance(*AllanMatrixSource(inc), o);
 }
 
-// TODO(allan): the rate random walk comes out low with too small an uncertainty, see
-// docs/allan.md#status.
-TEST(AllanFit, DISABLED_RecoversKnownParameters) {
+// Three seeds here; the 100-seed coverage measurement is in docs/allan.md#fit.
+TEST(AllanFit, RecoversKnownParameters) {
   const std::vector<AllanTerm> truth = Truth();
   for (std::uint64_t seed : {1, 2, 3}) {
     const AllanDataSummary data = Simulated(seed);
@@ -72,14 +71,58 @@ TEST(AllanFit, DISABLED_RecoversKnownParameters) {
     for (size_t t = 0; t < truth.size(); ++t)
       for (size_t k = 0; k < truth[t].value.size(); ++k) {
         const double got = fit.terms[t].value[k], sd = fit.terms[t].uncertainty[k];
-        EXPECT_GT(sd, 0.0);
-        EXPECT_LT(sd, 0.5 * truth[t].value[k]);  // the data resolve every parameter
+        EXPECT_GT(sd, 0.0) << "seed " << seed << " " << ToString(truth[t].kind) << " " << got;
+        // 3 h resolve white noise and the Gauss–Markov term well, the rate random walk (which
+        // dominates only the last octaves) to about its own size.
+        const bool rrw = truth[t].kind == K::kRateRandomWalk;
+        EXPECT_LT(sd, (rrw ? 1.0 : 0.5) * truth[t].value[k])
+            << "seed " << seed << " " << ToString(truth[t].kind) << " " << got;
         EXPECT_NEAR(got, truth[t].value[k], 3.0 * sd)
             << "seed " << seed << " term " << ToString(truth[t].kind) << " parameter " << k;
       }
-    EXPECT_LT(fit.reduced_chi2, 5.0);
+    EXPECT_LT(fit.reduced_chi2, 3.0);  // generalized least squares: about 1
     EXPECT_GT(fit.inside_fraction, 0.5);
   }
+}
+
+// Exact relative covariance of overlapping estimates at factors ma, mb from N samples of white
+// noise: z^a_i = sum_p ca_p y_{i+p}, ca = (-1 x ma, +1 x ma); Cov(z^a_i, z^b_j) = c(i - j) with
+// c(d) = sum_p ca_p cb_{p+d}; Cov(mean z_a^2, mean z_b^2) = 2 / (Ma Mb) sum_{i,j} c(i - j)^2,
+// divided by E z_a^2 E z_b^2 = 4 ma mb.
+double ExactWhiteCovariance(int ma, int mb, long long N) {
+  const long long Ma = N - 2 * ma, Mb = N - 2 * mb;
+  auto kernel = [](int m, int p) { return p < 0 || p >= 2 * m ? 0.0 : (p < m ? -1.0 : 1.0); };
+  double sum = 0.0;
+  for (int d = -(2 * ma - 1); d <= 2 * mb - 1; ++d) {
+    double c = 0.0;
+    for (int q = 0; q < 2 * ma; ++q) c += kernel(ma, q) * kernel(mb, q + d);
+    // pairs (i, j = i - d) with 0 <= i < Ma, 0 <= j < Mb
+    const long long lo = std::max(0LL, static_cast<long long>(d)),
+                    hi = std::min(Ma, Mb + d);
+    if (hi > lo) sum += static_cast<double>(hi - lo) * c * c;
+  }
+  return 2.0 * sum / (static_cast<double>(Ma) * Mb) / (4.0 * ma * mb);
+}
+
+TEST(AllanFit, EstimateCovarianceOfWhiteNoiseMatchesTheExactDiscreteValue) {
+  const long long N = 200000;
+  const double tau0 = 0.01;
+  const std::vector<int> ms = {4, 8, 16, 64, 256};
+  std::vector<double> tau;
+  for (int m : ms) tau.push_back(m * tau0);
+  const Matrix C = AllanEstimateCovariance({{K::kWhite, {3e-7}, {}}}, tau, tau0, N);
+  for (size_t a = 0; a < ms.size(); ++a)
+    for (size_t b = 0; b < ms.size(); ++b) {
+      const double want = ExactWhiteCovariance(std::min(ms[a], ms[b]), std::max(ms[a], ms[b]), N);
+      // The continuous-time formula differs from the sampled estimator by O(1/m^2) (the
+      // 4m^2 / (4m^2 + 5) of the white-noise EDF: 7 % at m = 4).
+      const double m = std::min(ms[a], ms[b]);
+      EXPECT_NEAR(C(a, b), want, (0.01 + 1.25 / (m * m)) * want)
+          << ms[a] << " " << ms[b];
+    }
+  // The octave neighbours are strongly correlated, which is why the fit uses this matrix.
+  EXPECT_GT(C(1, 2) / std::sqrt(C(1, 1) * C(2, 2)), 0.3);
+  EXPECT_THROW(AllanEstimateCovariance({{K::kWhite, {1.0}, {}}}, {0.001}, tau0, N), InputError);
 }
 
 TEST(AllanFit, YamlBlockLoadsAndReproducesTheCurve) {

@@ -29,6 +29,23 @@ double GaussMarkovShape(double a) {
   return sum;
 }
 
+// Digamma and trigamma for x > 0: recurrence up to x >= 12, then the asymptotic series.
+double Digamma(double x) {
+  double r = 0.0;
+  for (; x < 12.0; x += 1.0) r -= 1.0 / x;
+  const double z = 1.0 / (x * x);
+  return r + std::log(x) - 0.5 / x -
+         z * (1.0 / 12 - z * (1.0 / 120 - z * (1.0 / 252 - z * (1.0 / 240 - z * (1.0 / 132)))));
+}
+
+double Trigamma(double x) {
+  double r = 0.0;
+  for (; x < 12.0; x += 1.0) r += 1.0 / (x * x);
+  const double z = 1.0 / (x * x);
+  return r + 1.0 / x + 0.5 * z +
+         z / x * (1.0 / 6 - z * (1.0 / 30 - z * (1.0 / 42 - z * (1.0 / 30 - z * (5.0 / 66)))));
+}
+
 int ParameterCount(AllanTerm::Kind k) { return k == AllanTerm::Kind::kGaussMarkov ? 2 : 1; }
 
 double TermVariance(const AllanTerm& t, double tau) {
@@ -105,8 +122,12 @@ namespace {
 using K = AllanTerm::Kind;
 
 struct Problem {
-  std::vector<double> tau, avar, w;  // data and weights sqrt(edf/2)
+  // Data (bias-corrected, see FitAllanModel) and weights 1 / sd(ln chi^2_edf).
+  std::vector<double> tau, avar, w;
   std::vector<K> kinds;
+  // Generalized least squares: the inverse Cholesky factor of the residuals' covariance
+  // (empty: independent points with weights w).
+  Eigen::MatrixXd whiten;
 };
 
 // Terms from log-parameters u (layout: the kinds' parameters in order) with `fixed_zero`
@@ -128,7 +149,9 @@ Eigen::VectorXd Residuals(const Problem& p, const Eigen::VectorXd& u, const std:
   const std::vector<AllanTerm> terms = Unpack(p, u, z);
   Eigen::VectorXd r(p.tau.size());
   for (size_t i = 0; i < p.tau.size(); ++i)
-    r(i) = p.w[i] * (std::log(AllanModelVariance(terms, p.tau[i])) - std::log(p.avar[i]));
+    r(i) = std::log(AllanModelVariance(terms, p.tau[i])) - std::log(p.avar[i]);
+  if (p.whiten.size() > 0) return p.whiten.triangularView<Eigen::Lower>() * r;
+  for (size_t i = 0; i < p.tau.size(); ++i) r(i) *= p.w[i];
   return r;
 }
 
@@ -193,6 +216,67 @@ void StartingPoint(const Problem& p, Eigen::VectorXd* u, std::vector<bool>* zero
   }
 }
 
+// Central-difference Jacobian of the residuals in the free log-parameters.
+Eigen::MatrixXd Jacobian(const Problem& p, const Eigen::VectorXd& x, const std::vector<bool>& zero,
+                         const std::vector<Eigen::Index>& free) {
+  Eigen::MatrixXd J(p.tau.size(), free.size());
+  for (size_t k = 0; k < free.size(); ++k) {
+    Eigen::VectorXd a = x, b = x;
+    a(free[k]) += 1e-6;
+    b(free[k]) -= 1e-6;
+    J.col(k) = (Residuals(p, a, zero) - Residuals(p, b, zero)) / 2e-6;
+  }
+  return J;
+}
+
+struct LmResult {
+  Eigen::VectorXd u;
+  double cost = std::numeric_limits<double>::infinity();
+  int iterations = 0;
+  bool converged = false;
+};
+
+// Levenberg–Marquardt on the free log-parameters from u.
+LmResult Minimize(const Problem& p, const Eigen::VectorXd& u0, const std::vector<bool>& zero,
+                  int max_iterations) {
+  std::vector<Eigen::Index> free;
+  for (Eigen::Index j = 0; j < u0.size(); ++j)
+    if (!zero[j]) free.push_back(j);
+  LmResult out;
+  out.u = u0;
+  Eigen::VectorXd r = Residuals(p, out.u, zero);
+  out.cost = r.allFinite() ? r.squaredNorm() : std::numeric_limits<double>::infinity();
+  double lambda = 1e-3;
+  for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
+    const Eigen::MatrixXd J = Jacobian(p, out.u, zero, free);
+    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    const Eigen::VectorXd g = J.transpose() * r;
+    bool improved = false;
+    for (int tries = 0; tries < 30 && !improved; ++tries) {
+      Eigen::MatrixXd A = JtJ;
+      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
+      const Eigen::VectorXd step = A.ldlt().solve(-g);
+      Eigen::VectorXd trial = out.u;
+      for (size_t k = 0; k < free.size(); ++k) trial(free[k]) += step(k);
+      const Eigen::VectorXd rt = Residuals(p, trial, zero);
+      const double ct = rt.allFinite() ? rt.squaredNorm() : std::numeric_limits<double>::infinity();
+      if (ct < out.cost) {
+        improved = true;
+        out.converged = out.cost - ct <= 1e-12 * out.cost || step.norm() < 1e-10;
+        out.u = trial;
+        r = rt;
+        out.cost = ct;
+        lambda = std::max(lambda / 10.0, 1e-12);
+      } else {
+        lambda *= 10.0;
+      }
+    }
+    if (!improved) out.converged = true;  // no descent left: a minimum to working precision
+    if (out.converged) break;
+  }
+  return out;
+}
+
 }  // namespace
 
 AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
@@ -206,11 +290,16 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
   if (kinds.empty()) throw InputError("Allan fit: no terms");
   Problem p;
   p.kinds = kinds;
+  // ln(AVAR estimate / AVAR) is ln(chi^2_nu / nu): mean psi(nu/2) + ln(2/nu), variance
+  // psi'(nu/2). The mean is removed from the data (at the few-dof largest tau it is -0.3 to
+  // -0.6, which biased the rate random walk low) and the weight is 1 / sqrt(psi'(nu/2)).
   for (size_t i = 0; i < data.tau.size(); ++i)
-    if (data.avar[axis][i] > 0.0 && std::isfinite(data.avar[axis][i])) {
+    if (data.avar[axis][i] > 0.0 && std::isfinite(data.avar[axis][i]) &&
+        data.edf[axis][i] > 0.0) {
+      const double half = 0.5 * data.edf[axis][i];
       p.tau.push_back(data.tau[i]);
-      p.avar.push_back(data.avar[axis][i]);
-      p.w.push_back(std::sqrt(0.5 * data.edf[axis][i]));
+      p.avar.push_back(data.avar[axis][i] * std::exp(-(Digamma(half) - std::log(half))));
+      p.w.push_back(1.0 / std::sqrt(Trigamma(half)));
     }
   int np = 0;
   for (K k : kinds) np += ParameterCount(k);
@@ -226,68 +315,101 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
     out.message = "no positive starting point for the terms";
     return out;
   }
-  // Levenberg–Marquardt on the free log-parameters (central-difference Jacobian).
+  // A term the start left out may still belong: also start with every term on, each left-out
+  // amplitude at a tenth of the data where it matters most, and keep the better minimum.
+  LmResult fit = Minimize(p, u, zero, options.max_iterations);
+  if (std::find(zero.begin(), zero.end(), true) != zero.end()) {
+    Eigen::VectorXd v = u;
+    for (size_t t = 0, j = 0; t < p.kinds.size(); j += ParameterCount(p.kinds[t]), ++t) {
+      if (!zero[j]) continue;
+      AllanTerm unit{p.kinds[t], {1.0}, {}};
+      if (p.kinds[t] == K::kGaussMarkov) unit.value = {1.0, std::exp(u(j + 1))};
+      double amp = std::numeric_limits<double>::infinity();
+      for (size_t i = 0; i < p.tau.size(); ++i)
+        amp = std::min(amp, 0.1 * p.avar[i] / TermVariance(unit, p.tau[i]));
+      const bool sq = p.kinds[t] != K::kWhite && p.kinds[t] != K::kRateRandomWalk;
+      v(j) = std::log(sq ? std::sqrt(amp) : amp);
+    }
+    const std::vector<bool> all_on(zero.size(), false);
+    LmResult other = Minimize(p, v, all_on, options.max_iterations);
+    if (other.cost < fit.cost) {
+      fit = other;
+      zero = all_on;
+    }
+  }
+  u = fit.u;
   std::vector<Eigen::Index> free;
   for (Eigen::Index j = 0; j < np; ++j)
     if (!zero[j]) free.push_back(j);
-  auto jacobian = [&](const Eigen::VectorXd& x) {
-    Eigen::MatrixXd J(p.tau.size(), free.size());
-    for (size_t k = 0; k < free.size(); ++k) {
-      Eigen::VectorXd a = x, b = x;
-      a(free[k]) += 1e-6;
-      b(free[k]) -= 1e-6;
-      J.col(k) = (Residuals(p, a, zero) - Residuals(p, b, zero)) / 2e-6;
-    }
-    return J;
-  };
-  Eigen::VectorXd r = Residuals(p, u, zero);
-  double cost = r.squaredNorm(), lambda = 1e-3;
-  bool converged = false;
-  for (out.iterations = 0; out.iterations < options.max_iterations; ++out.iterations) {
-    const Eigen::MatrixXd J = jacobian(u);
-    const Eigen::MatrixXd JtJ = J.transpose() * J;
-    const Eigen::VectorXd g = J.transpose() * r;
-    bool improved = false;
-    for (int tries = 0; tries < 30 && !improved; ++tries) {
-      Eigen::MatrixXd A = JtJ;
-      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
-      const Eigen::VectorXd step = A.ldlt().solve(-g);
-      Eigen::VectorXd trial = u;
-      for (size_t k = 0; k < free.size(); ++k) trial(free[k]) += step(k);
-      const Eigen::VectorXd rt = Residuals(p, trial, zero);
-      const double ct = rt.allFinite() ? rt.squaredNorm() : std::numeric_limits<double>::infinity();
-      if (ct < cost) {
-        improved = true;
-        converged = cost - ct <= 1e-12 * cost || step.norm() < 1e-10;
-        u = trial;
-        r = rt;
-        cost = ct;
-        lambda = std::max(lambda / 10.0, 1e-12);
-      } else {
-        lambda *= 10.0;
+  // Derivatives of ln(model) itself (for the resolution test below), before whitening.
+  const Eigen::MatrixXd J_log = [&] {
+    Problem raw = p;
+    raw.w.assign(p.w.size(), 1.0);
+    return Jacobian(raw, u, zero, free);
+  }();
+  // Neighbouring tau points are correlated (overlapping windows, shared spectrum): two passes
+  // of generalized least squares with the correlation of the fitted model's estimates
+  // (AllanEstimateCovariance) and the variances psi'(nu/2) above.
+  if (options.correlated && data.samples > 0 && data.sample_period > 0.0) {
+    for (int pass = 0; pass < 2; ++pass) {
+      Matrix S;
+      try {
+        S = AllanEstimateCovariance(Unpack(p, u, zero), p.tau, data.sample_period, data.samples);
+      } catch (const InputError&) {
+        out.warnings.push_back("no correlation model for these terms; points taken as independent");
+        break;
       }
+      const Eigen::VectorXd d = S.diagonal().cwiseSqrt();
+      Matrix C(S.rows(), S.cols());
+      for (Eigen::Index i = 0; i < S.rows(); ++i)
+        for (Eigen::Index j = 0; j < S.cols(); ++j)
+          C(i, j) = (i == j ? 1.0 : S(i, j) / (d(i) * d(j))) / (p.w[i] * p.w[j]);
+      Eigen::LLT<Matrix> llt(C);
+      if (llt.info() != Eigen::Success) {
+        out.warnings.push_back("correlation of the tau points not positive definite; ignored");
+        p.whiten.resize(0, 0);
+        break;
+      }
+      p.whiten = llt.matrixL().solve(Matrix::Identity(C.rows(), C.cols()));
+      fit = Minimize(p, u, zero, options.max_iterations);
+      u = fit.u;
     }
-    if (!improved) converged = true;  // no descent left: a minimum to working precision
-    if (converged) break;
   }
+  out.iterations = fit.iterations;
+  const bool converged = fit.converged;
+  const double cost = fit.cost;
   // Uncertainties from the Gauss–Newton covariance of the log-parameters.
   out.chi2 = cost;
   out.dof = static_cast<int>(p.tau.size()) - static_cast<int>(free.size());
   out.reduced_chi2 = out.dof > 0 ? cost / out.dof : std::numeric_limits<double>::quiet_NaN();
-  const Eigen::MatrixXd J = jacobian(u);
+  const Eigen::MatrixXd J = Jacobian(p, u, zero, free);
+  // A free parameter that moves the model by less than 1e-6 of itself at every tau (an
+  // amplitude driven towards 0) is not resolved: the pseudo-inverse would report it exact.
+  std::vector<bool> resolved(free.size(), true);
+  for (size_t k = 0; k < free.size(); ++k) {
+    double most = 0.0;
+    for (Eigen::Index i = 0; i < J_log.rows(); ++i) most = std::max(most, std::abs(J_log(i, k)));
+    resolved[k] = most >= 1e-6;
+  }
   Eigen::MatrixXd C = (J.transpose() * J).completeOrthogonalDecomposition().pseudoInverse();
   if (options.scale_by_chi2 && out.dof > 0) C *= std::max(1.0, out.reduced_chi2);
   out.terms = Unpack(p, u, zero);
-  for (size_t t = 0, j = 0; t < out.terms.size(); ++t)
+  for (size_t t = 0, j = 0; t < out.terms.size(); ++t) {
+    bool unresolved = false;
     for (size_t k = 0; k < out.terms[t].value.size(); ++k, ++j) {
       const auto it = std::find(free.begin(), free.end(), static_cast<Eigen::Index>(j));
-      const double sd = it == free.end() ? std::numeric_limits<double>::quiet_NaN()
-                                         : std::sqrt(C(it - free.begin(), it - free.begin()));
+      const bool ok = it != free.end() && resolved[it - free.begin()];
+      const double sd = ok ? std::sqrt(C(it - free.begin(), it - free.begin()))
+                           : std::numeric_limits<double>::quiet_NaN();
       out.terms[t].uncertainty.push_back(out.terms[t].value[k] * sd);
-      if (it == free.end() && k == 0)
-        out.warnings.push_back(std::string("term '") + ToString(out.terms[t].kind) +
-                               "' is not resolved by the data (fitted 0)");
+      if (k == 0 && !ok) unresolved = true;
     }
+    if (unresolved) {
+      out.terms[t].value[0] = 0.0;
+      out.warnings.push_back(std::string("term '") + ToString(out.terms[t].kind) +
+                             "' is not resolved by the data (fitted 0)");
+    }
+  }
   size_t inside = 0;
   for (size_t i = 0; i < data.tau.size(); ++i) {
     const double v = AllanModelVariance(out.terms, data.tau[i]);

@@ -35,6 +35,14 @@ struct AllanTerm {
 /// The Allan variance of a sum of independent terms at tau (closed forms above).
 double AllanModelVariance(const std::vector<AllanTerm>& terms, double tau);
 
+/// Covariance of the relative errors (A_est - A) / A of overlapping estimates at `tau` from
+/// `samples` samples of period tau0, for a Gaussian process with the terms' spectrum (large-
+/// record approximation; the ramp is left out): the correlation between tau points that the
+/// fit's weights use. InputError unless tau0 > 0, tau0 <= tau < N tau0 / 2 and the model's
+/// Allan variance is positive at every tau.
+Matrix AllanEstimateCovariance(const std::vector<AllanTerm>& terms, const std::vector<double>& tau,
+                               double tau0, long long samples);
+
 /// Parses a model kind: a comma-separated list of terms ("white,gm,rrw"), or a preset:
 /// "gyro" / "accel" = white,gm,rrw; "gyro+quant" = white,gm,rrw,quant. InputError otherwise.
 std::vector<AllanTerm::Kind> ParseAllanModelKind(const std::string& text);
@@ -45,6 +53,9 @@ struct AllanFitOptions {
   int max_iterations = 200;   ///< Levenberg–Marquardt iterations, >= 1
   /// Scale the parameter covariance by max(1, chi^2 / dof) (the tau points are correlated).
   bool scale_by_chi2 = true;
+  /// Generalized least squares with the correlation between the tau points of the fitted
+  /// model's estimates (AllanEstimateCovariance(); needs the data's samples and tau0).
+  bool correlated = true;
   bool IsValid(std::string* error) const;
 };
 

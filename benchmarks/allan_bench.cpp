@@ -1,0 +1,118 @@
+/// \file
+/// Overlapping Allan variance of recorded data (docs/allan.md#data): 3 axes of raw float32
+/// samples, octave grid, against one sequential read of the same file in the same run (the
+/// baseline; the goal is at most 4x it). The file has COVPROP_ALLAN_BENCH_SAMPLES rows (default
+/// 1e8, 1.2 GB; use 1e6 to 1e7 for a quick run) and is written once to the temporary directory
+/// (COVPROP_ALLAN_BENCH_DIR overrides it) and removed at exit. Both timings see the file in the
+/// page cache after the first iteration.
+
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "covprop/analysis/allan_data.hpp"
+
+namespace covprop::bench {
+namespace {
+
+long long AllanSamples() {
+  const char* s = std::getenv("COVPROP_ALLAN_BENCH_SAMPLES");
+  const long long n = s ? std::atoll(s) : 100000000LL;
+  return n > 1000 ? n : 1000;
+}
+
+// The 3-axis file: white noise plus a slow random walk per axis (float32, little endian).
+class AllanFile {
+ public:
+  AllanFile() {
+    const char* dir = std::getenv("COVPROP_ALLAN_BENCH_DIR");
+    path_ = (dir ? std::filesystem::path(dir) : std::filesystem::temp_directory_path()) /
+            ("covprop_allan_bench_" + std::to_string(AllanSamples()) + ".f32");
+    rows_ = AllanSamples();
+    std::ofstream out(path_, std::ios::binary);
+    std::mt19937_64 gen(20);
+    std::normal_distribution<float> nd;
+    std::vector<float> buf;
+    buf.reserve(3 << 16);
+    float walk[3] = {0, 0, 0};
+    for (long long k = 0; k < rows_; ++k) {
+      for (int a = 0; a < 3; ++a) {
+        walk[a] += 1e-3f * nd(gen);
+        buf.push_back(nd(gen) + walk[a]);
+      }
+      if (buf.size() >= (3u << 16) || k + 1 == rows_) {
+        out.write(reinterpret_cast<const char*>(buf.data()),
+                  static_cast<std::streamsize>(buf.size() * sizeof(float)));
+        buf.clear();
+      }
+    }
+  }
+  ~AllanFile() {
+    std::error_code ec;
+    std::filesystem::remove(path_, ec);
+  }
+  const std::string path() const { return path_.string(); }
+  long long rows() const { return rows_; }
+
+ private:
+  std::filesystem::path path_;
+  long long rows_ = 0;
+};
+
+const AllanFile& File() {
+  static const AllanFile file;
+  return file;
+}
+
+// Baseline: one sequential read of the whole file in 4 MiB blocks.
+void BM_AllanSequentialRead(benchmark::State& state) {
+  const AllanFile& f = File();
+  std::vector<char> buf(4 << 20);
+  for (auto _ : state) {
+    std::FILE* fp = std::fopen(f.path().c_str(), "rb");
+    if (!fp) {
+      state.SkipWithError("cannot open the benchmark file");
+      return;
+    }
+    size_t total = 0, got;
+    unsigned char x = 0;
+    while ((got = std::fread(buf.data(), 1, buf.size(), fp)) > 0) {
+      total += got;
+      x ^= static_cast<unsigned char>(buf[got - 1]);
+    }
+    std::fclose(fp);
+    benchmark::DoNotOptimize(x);
+    benchmark::DoNotOptimize(total);
+  }
+  state.counters["rows"] = static_cast<double>(f.rows());
+  state.SetBytesProcessed(state.iterations() * f.rows() * 3 * 4);
+}
+
+// The overlapping Allan variance of the 3 axes on the octave grid (memory-mapped reader).
+void BM_AllanOverlapping3Axes(benchmark::State& state) {
+  const AllanFile& f = File();
+  AllanDataOptions o;
+  o.rate = 100.0;
+  o.num_threads = static_cast<int>(state.range(0));
+  size_t points = 0;
+  for (auto _ : state) {
+    const AllanDataSummary s = OverlappingAllanVariance(*OpenAllanRawFloat32(f.path(), 3), o);
+    points = s.tau.size();
+    benchmark::DoNotOptimize(s.avar.data());
+  }
+  state.counters["rows"] = static_cast<double>(f.rows());
+  state.counters["taus"] = static_cast<double>(points);
+  state.SetBytesProcessed(state.iterations() * f.rows() * 3 * 4);
+}
+
+BENCHMARK(BM_AllanSequentialRead)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_AllanOverlapping3Axes)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace covprop::bench
