@@ -61,8 +61,12 @@ double PairIntegral(const std::vector<AllanTerm>& terms, double ts, double tl, d
     const double s = std::sin(x);
     return s * s * s * s;
   };
-  auto exact = [&](double w) { return psd2(w) * 256.0 * sin4(0.5 * w * ts) * sin4(0.5 * w * tl) / (w * w * w * w); };
-  auto half = [&](double w) { return psd2(w) * 256.0 * 0.375 * sin4(0.5 * w * ts) / (w * w * w * w); };
+  auto exact = [&](double w) {
+    return psd2(w) * 256.0 * sin4(0.5 * w * ts) * sin4(0.5 * w * tl) / (w * w * w * w);
+  };
+  auto half = [&](double w) {
+    return psd2(w) * 256.0 * 0.375 * sin4(0.5 * w * ts) / (w * w * w * w);
+  };
   const double mean = equal ? 35.0 / 128.0 : twice ? 7.0 / 64.0 : 9.0 / 64.0;
   auto tail = [&](double w) { return psd2(w) * 256.0 * mean / (w * w * w * w); };
   // Panels: geometric from w = 1e-6 / tl (below it the integrand is O(w^4)) to the period

@@ -1,8 +1,9 @@
 #pragma once
 /// \file
-/// Fit of a sensor noise model to an empirical Allan variance (`docs/allan.md#fit`): weighted
-/// least squares on the whole curve, in log Allan variance with weights sqrt(edf / 2) (the
-/// standard deviation of ln of a chi-square(edf)/edf variable), using the model's exact
+/// Fit of a sensor noise model to an empirical Allan variance (`docs/allan.md#fit`): least
+/// squares on the whole curve in log Allan variance, the data corrected for the mean of
+/// ln(chi^2_edf / edf) and weighted by its variance psi'(edf / 2), generalized by the
+/// correlation between tau points of the fitted model's estimates, using the model's exact
 /// theoretical Allan variance (closed forms of each term, the same as
 /// TheoreticalAllanVariance() of the model FittedAllanModel() builds). Terms:
 ///  - `white`: rate white noise of PSD q (ARW / VRW), q / tau;
