@@ -6,7 +6,8 @@
 ///  - model_file_blocks.{hpp,cpp} and model_file_{custom,filter,imu,ins,clock}.cpp: one
 ///    builder per block type, turning its mapping into a BlockPart;
 ///  - model_file_assembler.{hpp,cpp}, model_file_connections.cpp: stacking the parts, then the
-///    INS-to-sensor links, couplings and outputs.
+///    INS-to-sensor links, couplings and outputs; model_file_measurements.cpp: the
+///    `measurements:` section.
 
 #include "covprop/models/model_file.hpp"
 
@@ -57,7 +58,9 @@ LoadedModel Load(const YAML::Node& root, const std::string& file) {
   a.Links();
   ForEachEntry(top, "couplings", [&a](MapReader& r) { a.Coupling(r); }, false);
   ForEachEntry(top, "outputs", [&a](MapReader& r) { a.Output(r); }, false);
-  top.Finish("a model takes name, description, time, dt, duration, blocks, couplings, outputs");
+  ForEachEntry(top, "measurements", [&a](MapReader& r) { a.Measurement(r); }, false);
+  top.Finish("a model takes name, description, time, dt, duration, blocks, couplings, outputs, "
+             "measurements");
   a.FinishModel(top.LineOfKey("blocks"));
   return std::move(out);
 }

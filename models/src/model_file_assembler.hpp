@@ -42,6 +42,8 @@ class Assembler {
   void Coupling(MapReader& r);
   /// One `outputs:` entry.
   void Output(MapReader& r);
+  /// One `measurements:` entry (model_file_measurements.cpp).
+  void Measurement(MapReader& r);
   /// Validates the whole model; `line` is that of `blocks:`.
   void FinishModel(long line);
 
@@ -56,6 +58,7 @@ class Assembler {
   const Placed& BlockNamed(MapReader& r, const std::string& key);
   Eigen::Index StateIndex(MapReader& r, const std::string& key);
   Eigen::Index OutputRow(MapReader& r, const std::string& key, const std::string& name);
+  MeasurementRow MeasurementRowOf(MapReader& r, double* white);
 
   std::string file_;
   LoadedModel out_;

@@ -16,6 +16,8 @@
 ///         ...                     # gnss_clock or custom; then the type's parameters
 ///     couplings:                  # optional F entries between blocks (eq. 4.81)
 ///       - {from: accel.b_A.x, to: nav.v.N, gain: 1.0}
+///     measurements:               # optional (covprop/models/measurements.hpp)
+///       - {name: gnss, kind: position_fix, sigma_horizontal: 3, sigma_vertical: 5, period: 1}
 ///
 /// Every problem in a file (YAML syntax, an unknown key, a missing field, a wrong type, a
 /// negative variance, a non-positive correlation time, an unknown block type, a dimension clash,
@@ -28,6 +30,7 @@
 
 #include "covprop/core/types.hpp"
 #include "covprop/core/linear_model.hpp"
+#include "covprop/models/measurements.hpp"
 
 namespace covprop {
 
@@ -67,6 +70,9 @@ struct LoadedModel {
   std::vector<std::string> state_units;
   /// Unit of each output, empty where unknown; size p.
   std::vector<std::string> output_units;
+  /// The `measurements:` entries in file order (docs/model-files.md#measurements); empty when
+  /// the file has none.
+  std::vector<MeasurementSpec> measurements;
 
   Eigen::Index num_states() const { return model.num_states(); }
 };
