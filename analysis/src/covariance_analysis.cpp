@@ -1,6 +1,7 @@
 /// \file
 /// AnalyzeCovariance (covprop/analysis/covariance_analysis.hpp): the propagation loop with its
-/// records, error budget, trajectory segments, progress and cancellation (docs/analysis.md).
+/// records, error budget, trajectory segments, measurement updates, progress and cancellation
+/// (docs/analysis.md).
 
 #include "covprop/analysis/covariance_analysis.hpp"
 
@@ -17,6 +18,7 @@
 #include "covprop/core/error.hpp"
 #include "covprop/solvers/discretization.hpp"
 #include "covprop/solvers/filter.hpp"
+#include "covariance_analysis_update.hpp"
 
 namespace covprop {
 namespace {
@@ -54,7 +56,53 @@ struct Input {
   std::vector<std::string> units;
   std::vector<Index> nav;
   std::optional<InsCouplingLayout> layout;
+  const std::vector<MeasurementSpec>* measurements = nullptr;  // the model file's, if any
 };
+
+// One measurement's epochs on the step grid: steps first, first + every, ... <= last, the
+// j-th at time start + j period (what the outages are compared with).
+struct Epochs {
+  const MeasurementSpec* spec = nullptr;
+  long long first = 0, every = 1, last = -1, next = 0;
+  long long j = 0;  // index of `next`
+  std::unique_ptr<JosephUpdater> full;  // a full R; diagonal R: the scalar updater
+  Matrix H;                             // dense H (full R only)
+};
+
+// The epochs of every measurement; throws InputError for epochs off the dt grid.
+std::vector<Epochs> ScheduleUpdates(const Input& in, const CovarianceAnalysisOptions& o,
+                                    const CovarianceAnalysisSummary& s) {
+  std::vector<Epochs> out;
+  if (!o.apply_updates || !in.measurements) return out;
+  const Index n = in.model.num_states();
+  for (const MeasurementSpec& m : *in.measurements) {
+    const MeasurementSchedule& sc = m.schedule;
+    Epochs e;
+    e.spec = &m;
+    const std::string what = "measurement '" + m.name + "': ";
+    e.every = WholeSteps(sc.period, s.dt);
+    if (e.every < 0)
+      Fail(what + "period " + Fmt(sc.period) + " must be a whole number (>= 1) of dt " +
+           Fmt(s.dt) + " steps (update epochs lie on the step grid)");
+    e.first = sc.start == 0.0 ? 0 : WholeSteps(sc.start, s.dt);
+    if (e.first < 0)
+      Fail(what + "start " + Fmt(sc.start) + " must be a whole number of dt " + Fmt(s.dt) +
+           " steps (update epochs lie on the step grid)");
+    e.last = s.steps;
+    if (std::isfinite(sc.stop) && e.first <= s.steps) {
+      const double span = (sc.stop - sc.start) / sc.period;  // epochs after the first
+      const long long count = static_cast<long long>(std::floor(span + 1e-9));
+      e.last = std::min(e.last, e.first + count * e.every);
+    }
+    e.next = e.first;
+    if (!m.DiagonalR()) {
+      e.full = std::make_unique<JosephUpdater>();
+      e.H = m.DenseH(n);
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
 
 // Resolves duration, dt and the strides into `s`; throws InputError for what does not fit.
 void Resolve(const Input& in, const CovarianceAnalysisOptions& o, CovarianceAnalysisSummary* s) {
@@ -104,6 +152,8 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
     s.state_units.push_back(k < in.units.size() ? in.units[k] : std::string());
   }
   s.navigation_states = in.nav;
+  std::vector<Epochs> epochs = ScheduleUpdates(in, o, s);
+  for (const Epochs& e : epochs) s.updates.push_back({e.spec->name, 0, 0});
   const double dt = s.dt;
   const long long steps = s.steps, stride = s.record_stride;
   const Trajectory* trajectory = o.trajectory ? &*o.trajectory : nullptr;
@@ -152,7 +202,12 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
 
   // The budget: continuous models step exactly over each constant-F run.
   std::unique_ptr<ErrorBudget> budget;
-  if (o.error_budget && !in.discrete) budget = std::make_unique<ErrorBudget>(model, P);
+  if (o.error_budget && !in.discrete && epochs.empty())
+    budget = std::make_unique<ErrorBudget>(model, P);
+  if (o.error_budget && !in.discrete && !epochs.empty())
+    s.warnings.push_back(
+        "error budget: not computed with measurement updates (apply_updates = false gives the "
+        "unaided budget)");
   if (budget) {
     s.budget_sources = budget->sources();
     s.budget_records.push_back({0.0, budget->Variances()});
@@ -179,6 +234,64 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
   auto cancelled = [&]() {
     return CancellationRequested() || (o.cancel_requested && o.cancel_requested());
   };
+
+  // The updates due at step k, in file order; records the predicted and the updated sigmas
+  // when k is a record step. False (status set) when an innovation covariance fails.
+  analysis_internal::ScalarJosephUpdater scalar;
+  long long next_epoch = epochs.empty() ? -1 : steps + 1;
+  for (const Epochs& e : epochs)
+    if (e.next <= e.last) next_epoch = std::min(next_epoch, e.next);
+  auto update = [&](long long k, bool record) -> bool {
+    const double t = dt * static_cast<double>(k);
+    bool updated = false;
+    next_epoch = steps + 1;
+    for (size_t i = 0; i < epochs.size(); ++i) {
+      Epochs& e = epochs[i];
+      if (e.next == k) {
+        const MeasurementSpec& m = *e.spec;
+        const double tj = m.schedule.start + static_cast<double>(e.j) * m.schedule.period;
+        if (m.schedule.InOutage(tj)) {
+          ++s.updates[i].skipped;
+        } else {
+          if (!updated && record) {
+            s.records.push_back({t, P.diagonal().cwiseMax(0.0).cwiseSqrt(),
+                                 CovarianceRecordKind::kPredicted});
+          }
+          updated = true;
+          bool ok = true;
+          if (e.full) {
+            ok = e.full->Update(&P, e.H, m.R).status == Status::kSuccess;
+          } else {
+            for (Index r = 0; r < m.size() && ok; ++r)
+              ok = scalar.Update(&P, m.rows[static_cast<size_t>(r)], m.R(r, r));
+          }
+          if (!ok) {
+            s.status = Status::kNotPositiveDefinite;
+            s.message = "measurement '" + m.name + "' at t = " + Fmt(t) +
+                        " s: the innovation covariance is not positive definite";
+            return false;
+          }
+          ++s.updates[i].updates;
+        }
+        e.next += e.every;
+        ++e.j;
+      }
+      if (e.next <= e.last) next_epoch = std::min(next_epoch, e.next);
+    }
+    if (updated && record)
+      s.records.push_back(
+          {t, P.diagonal().cwiseMax(0.0).cwiseSqrt(), CovarianceRecordKind::kUpdated});
+    else if (record)
+      s.records.push_back({t, P.diagonal().cwiseMax(0.0).cwiseSqrt()});
+    return true;
+  };
+  if (next_epoch == 0) {  // updates at t = 0: the P0 record becomes the predicted one
+    s.records.pop_back();
+    if (!update(0, true)) {
+      s.steps_done = 0;
+      return s;
+    }
+  }
 
   const auto loop_start = Clock::now();
   // Ends the run after `done` steps with the status set so far (s is returned by name
@@ -221,8 +334,16 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
       return s;
     }
     ++pending;
-    if (k % stride == 0 || k == steps) {
+    const bool record = k % stride == 0 || k == steps;
+    if (k == next_epoch) {
+      if (!update(k, record)) {
+        stop(k);
+        return s;
+      }
+    } else if (record) {
       s.records.push_back({dt * static_cast<double>(k), P.diagonal().cwiseMax(0.0).cwiseSqrt()});
+    }
+    if (record) {
       if (budget && (k % s.budget_stride == 0 || k == steps)) {
         if (!flush_budget()) {
           stop(k);
@@ -292,6 +413,7 @@ CovarianceAnalysisSummary AnalyzeCovariance(const LoadedModel& model,
   in.file_duration = model.default_duration;
   in.file_dt = model.default_dt;
   in.units = model.state_units;
+  in.measurements = &model.measurements;
   for (const auto& b : model.blocks)
     if (b.type == "ins")
       for (Index i = 0; i < b.size; ++i) in.nav.push_back(b.offset + i);

@@ -9,7 +9,11 @@
 /// entries of the ins block are rewritten at each trajectory epoch (zero-order hold at the start
 /// of each dt step) and re-discretized. The error budget (covprop/analysis/error_budget.hpp)
 /// advances by exact Van Loan steps over each run of constant F between budget epochs, and its
-/// sum is checked against the propagated P. docs/analysis.md has the details.
+/// sum is checked against the propagated P. When the model file has measurements
+/// (LoadedModel::measurements) and `apply_updates` is on, each is applied at its epochs by the
+/// Joseph-form update (sequential sparse scalar updates for a diagonal R, JosephUpdater for a
+/// full R), and the predicted and the updated covariance are both recorded at those epochs.
+/// docs/analysis.md has the details.
 ///
 ///     covprop::LoadedModel m = covprop::LoadModelFile("ins69.yaml");
 ///     covprop::CovarianceAnalysisOptions o;
@@ -55,6 +59,11 @@ struct CovarianceAnalysisOptions {
   /// A budget epoch every this many records (>= 0); 0: about 100 epochs,
   /// max(1, ceil(floor(steps / record stride) / 100)). The last step is always one.
   long long budget_every_records = 0;
+  /// Apply the model file's measurements (LoadedModel::measurements) at their epochs, which must
+  /// lie on the dt grid (start and period whole numbers of dt steps; else InputError). False:
+  /// the unaided analysis, bitwise as for a model without measurements. With updates applied
+  /// the error budget is not computed (a warning says so).
+  bool apply_updates = true;
   /// Threads of the predict kernel: 0 = TBB's default, 1 = serial, k > 1 = at most k. The
   /// results do not depend on it.
   int num_threads = 0;
@@ -80,10 +89,25 @@ const char* ToString(CovarianceAnalysisMethod method);
 /// Parses a name as printed by ToString; false (and *method unchanged) on anything else.
 bool FromString(const std::string& text, CovarianceAnalysisMethod* method);
 
+/// Which covariance a record holds.
+enum class CovarianceRecordKind {
+  kPropagated,  ///< no update at this time
+  kPredicted,   ///< a priori, at an update epoch (followed by the kUpdated record of that time)
+  kUpdated,     ///< a posteriori: after every update of this epoch
+};
+
 /// The sigma of every state at one recorded time.
 struct CovarianceRecord {
   double time = 0.0;  ///< [s] since the start (step * dt)
   Vector sigma;       ///< sqrt(max(P_ii, 0)), n entries, in state units
+  CovarianceRecordKind kind = CovarianceRecordKind::kPropagated;
+};
+
+/// How often one measurement was applied.
+struct MeasurementUpdateCount {
+  std::string name;      ///< the measurement's name
+  long long updates = 0;  ///< epochs at which it was applied
+  long long skipped = 0;  ///< epochs inside an outage (not applied)
 };
 
 /// The error budget at one budget epoch.
@@ -95,7 +119,9 @@ struct ErrorBudgetRecord {
 /// What AnalyzeCovariance() computed.
 struct CovarianceAnalysisSummary {
   /// kSuccess; kOverflow (the covariance or the budget's discretization overflowed);
-  /// kNumericalFailure or another discretization status (a discretization failed); kCancelled.
+  /// kNumericalFailure or another discretization status (a discretization failed);
+  /// kNotPositiveDefinite (an innovation covariance had no Cholesky factor; the run stops at
+  /// that epoch); kCancelled.
   /// A stopped run keeps the records and P of its last complete step and the budget of its
   /// last complete epoch.
   Status status = Status::kSuccess;
@@ -114,8 +140,11 @@ struct CovarianceAnalysisSummary {
   /// The navigation states (the ins block's states; every state when there is none), the ones
   /// `covprop analyze` prints, plots and budgets.
   std::vector<Eigen::Index> navigation_states;
-  /// t = 0, every record_stride steps and the last step (of a complete run).
+  /// t = 0, every record_stride steps and the last step (of a complete run); at such a time
+  /// with an update, two records: kPredicted, then kUpdated.
   std::vector<CovarianceRecord> records;
+  /// Per measurement of the model, in file order, when updates were applied (else empty).
+  std::vector<MeasurementUpdateCount> updates;
   Matrix P;  ///< the covariance after steps_done steps
   /// The budget: its sources and the table at t = 0, every budget_stride steps and at the end.
   /// Empty when it was not computed (error_budget off, or a discrete model).

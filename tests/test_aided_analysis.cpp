@@ -1,0 +1,316 @@
+// AnalyzeCovariance with measurement updates (docs/analysis.md#measurement-updates): the closed
+// form of a random constant measured every T, a walk + Gauss-Markov model against a dense
+// Kalman recursion written here, an outage against the unaided closed form, the sequential
+// scalar updates against the full-R Joseph update, symmetry and PSD on the bundled
+// ins69_gnss model, apply_updates = false bitwise the unaided run, epochs off the grid.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "covprop/analysis/covariance_analysis.hpp"
+#include "covprop/core/error.hpp"
+#include "covprop/models/model_file.hpp"
+#include "walk_and_gm_model.hpp"
+
+namespace covprop {
+namespace {
+
+using Kind = CovarianceRecordKind;
+
+double Rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
+
+// x a random constant (sigma0 = 2) measured directly with sigma 0.5 every `period`.
+std::string RandomConstant(const std::string& schedule) {
+  return R"(name: rc
+dt: 0.25
+duration: 10
+blocks:
+  - name: c
+    type: custom
+    states: [x]
+    F: [[0.0]]
+    initial_sigma: [2.0]
+measurements:
+  - name: z
+    states: {c.x: 1.0}
+    sigma: 0.5
+)" + schedule;
+}
+
+TEST(AidedAnalysis, RandomConstantFollowsTheClosedForm) {
+  const LoadedModel m = LoadModelString(RandomConstant("    period: 1.0\n"));
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.5;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  ASSERT_EQ(s.updates.size(), 1u);
+  EXPECT_EQ(s.updates[0].name, "z");
+  EXPECT_EQ(s.updates[0].updates, 10);  // t = 1, 2, ..., 10
+  EXPECT_EQ(s.updates[0].skipped, 0);
+  const double s0 = 4.0, r = 0.25;
+  // Records: t = 0, 0.5, then at each whole second predicted + updated, at each half a plain.
+  ASSERT_EQ(s.records.size(), 1u + 10u + 2u * 10u);
+  int k = 0;  // updates so far
+  for (size_t i = 0; i < s.records.size(); ++i) {
+    const CovarianceRecord& rec = s.records[i];
+    const double var = rec.sigma(0) * rec.sigma(0);
+    if (rec.kind == Kind::kUpdated) ++k;
+    const double want = s0 * r / (r + k * s0);  // sigma^2 after k updates
+    EXPECT_LE(Rel(var, want), 1e-12) << "t = " << rec.time << " k = " << k;
+    const bool whole = rec.time == std::floor(rec.time) && rec.time > 0;
+    EXPECT_EQ(rec.kind, !whole ? Kind::kPropagated
+                               : (i + 1 < s.records.size() && s.records[i + 1].time == rec.time
+                                      ? Kind::kPredicted
+                                      : Kind::kUpdated))
+        << rec.time;
+  }
+  EXPECT_EQ(k, 10);
+  EXPECT_TRUE(s.budget_records.empty());  // no budget with updates (a warning says so)
+  ASSERT_FALSE(s.warnings.empty());
+}
+
+TEST(AidedAnalysis, StartStopAndAnUpdateAtTimeZero) {
+  const LoadedModel m =
+      LoadModelString(RandomConstant("    period: 2.0\n    start: 0\n    stop: 6.5\n"));
+  CovarianceAnalysisOptions o;
+  o.record_interval = 1.0;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 4);  // t = 0, 2, 4, 6
+  ASSERT_GE(s.records.size(), 2u);
+  EXPECT_EQ(s.records[0].kind, Kind::kPredicted);
+  EXPECT_EQ(s.records[0].sigma(0), 2.0);
+  EXPECT_EQ(s.records[1].kind, Kind::kUpdated);
+  EXPECT_EQ(s.records[1].time, 0.0);
+  EXPECT_LE(Rel(s.records[1].sigma(0) * s.records[1].sigma(0), 4.0 * 0.25 / (0.25 + 4.0)),
+            1e-12);
+  EXPECT_LE(Rel(s.P(0, 0), 4.0 * 0.25 / (0.25 + 4 * 4.0)), 1e-12);  // nothing after t = 6
+  EXPECT_EQ(s.records.back().time, 10.0);
+  EXPECT_EQ(s.records.back().kind, Kind::kPropagated);
+}
+
+// The walk + Gauss-Markov model of the analysis tests with z = x + y (sigma 0.7) every 1.5 s
+// (3 steps) and an outage, against the discrete Kalman recursion with the exact Phi and Qd of
+// the two scalar processes and the dense Joseph form.
+TEST(AidedAnalysis, WalkAndGaussMarkovMatchADenseKalmanRecursion) {
+  const std::string yaml = std::string(test::kWalkAndGmModel) + R"(measurements:
+  - name: sum
+    states: {walk.x: 1.0, gm.y: 1.0}
+    sigma: 0.7
+    period: 1.5
+    outages: [[4.0, 6.1]]
+)";
+  const LoadedModel m = LoadModelString(yaml);
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.5;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 4);  // 1.5, 3, 7.5, 9 (4.5 and 6 inside the outage)
+  EXPECT_EQ(s.updates[0].skipped, 2);
+
+  const double dt = 0.5;
+  Eigen::Matrix2d Phi = Eigen::Matrix2d::Zero(), Qd = Eigen::Matrix2d::Zero();
+  Phi(0, 0) = 1.0;
+  Phi(1, 1) = std::exp(-0.5 * dt);
+  Qd(0, 0) = 0.3 * dt;
+  Qd(1, 1) = 0.8 * (1 - std::exp(-dt));  // (q tau / 2)(1 - e^{-2 dt / tau}), tau = 2
+  Eigen::Matrix2d P = Eigen::Vector2d(4.0, 0.01).asDiagonal();
+  const Eigen::RowVector2d H(1.0, 1.0);
+  const double R = 0.49;
+  std::vector<std::pair<double, Eigen::Vector2d>> want{{0.0, P.diagonal()}};
+  for (int k = 1; k <= 20; ++k) {
+    P = Phi * P * Phi.transpose() + Qd;
+    const double t = k * dt;
+    if (k % 3 == 0 && !(t >= 4.0 && t <= 6.1)) {
+      want.emplace_back(t, P.diagonal());
+      const double S = (H * P * H.transpose())(0, 0) + R;
+      const Eigen::Vector2d K = P * H.transpose() / S;
+      const Eigen::Matrix2d A = Eigen::Matrix2d::Identity() - K * H;
+      P = A * P * A.transpose() + K * R * K.transpose();
+    }
+    want.emplace_back(t, P.diagonal());
+  }
+  ASSERT_EQ(s.records.size(), want.size());
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(s.records[i].time, want[i].first);
+    for (int j = 0; j < 2; ++j)
+      EXPECT_LE(Rel(s.records[i].sigma(j) * s.records[i].sigma(j), want[i].second(j)), 1e-12)
+          << "t = " << want[i].first << " state " << j;
+  }
+  EXPECT_LE(Rel(s.P(0, 1), P(0, 1)), 1e-12);
+}
+
+// Inside an outage the random walk's variance grows exactly as unaided: P(t0) + q (t - t0).
+TEST(AidedAnalysis, OutageGrowsAsTheUnaidedClosedForm) {
+  const std::string yaml = R"(name: walk
+dt: 0.5
+duration: 30
+blocks:
+  - name: w
+    type: custom
+    states: [x]
+    F: [[0.0]]
+    G: [[1.0]]
+    Qc: [[0.3]]
+    initial_sigma: [2.0]
+measurements:
+  - name: z
+    states: {w.x: 1.0}
+    sigma: 1.0
+    period: 1.0
+    outages: [[10.5, 20.5]]
+)";
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.5;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(LoadModelString(yaml), o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 20);
+  EXPECT_EQ(s.updates[0].skipped, 10);  // 11, ..., 20
+  double p10 = -1;
+  for (const CovarianceRecord& r : s.records)
+    if (r.time == 10.0 && r.kind == Kind::kUpdated) p10 = r.sigma(0) * r.sigma(0);
+  ASSERT_GT(p10, 0);
+  int inside = 0;
+  for (const CovarianceRecord& r : s.records)
+    if (r.time > 10.0 && r.time <= 21.0 && r.kind != Kind::kUpdated) {
+      EXPECT_EQ(r.kind, r.time < 21.0 ? Kind::kPropagated : Kind::kPredicted) << r.time;
+      EXPECT_LE(Rel(r.sigma(0) * r.sigma(0), p10 + 0.3 * (r.time - 10.0)), 1e-12) << r.time;
+      ++inside;
+    }
+  EXPECT_EQ(inside, 22);  // 10.5, 11, ..., 21 (the predicted one at 21)
+}
+
+// A measurement with a full R (the JosephUpdater) equals its whitened form z' = L^{-1} z,
+// H' = L^{-1} H, R' = I (R = L L^T), which runs as sequential scalar updates.
+TEST(AidedAnalysis, SequentialScalarAgreesWithFullRJoseph) {
+  const std::string model = R"(name: three
+dt: 0.1
+duration: 5
+blocks:
+  - name: a
+    type: custom
+    states: [p, v, b]
+    F: [[0, 1, 0], [0, 0, 1], [0, 0, -0.2]]
+    G: [[0], [1], [0.5]]
+    Qc: [[0.04]]
+    P0: [[1.0, 0.1, 0.0], [0.1, 0.5, 0.05], [0.0, 0.05, 0.3]]
+measurements:
+)";
+  const std::string full = model + R"(  - name: z
+    rows: [{states: {a.p: 1}}, {states: {a.v: 1, a.b: 1}}]
+    R: [[4.0, 2.0], [2.0, 5.0]]
+    period: 0.5
+)";
+  // L = [[2, 0], [1, 2]], L^{-1} = [[0.5, 0], [-0.25, 0.5]].
+  const std::string white = model + R"(  - name: z
+    rows: [{states: {a.p: 0.5}}, {states: {a.p: -0.25, a.v: 0.5, a.b: 0.5}}]
+    sigma: 1.0
+    period: 0.5
+)";
+  const LoadedModel mf = LoadModelString(full), mw = LoadModelString(white);
+  ASSERT_FALSE(mf.measurements[0].DiagonalR());
+  ASSERT_TRUE(mw.measurements[0].DiagonalR());
+  CovarianceAnalysisOptions o;
+  const CovarianceAnalysisSummary a = AnalyzeCovariance(mf, o), b = AnalyzeCovariance(mw, o);
+  ASSERT_EQ(a.status, Status::kSuccess);
+  ASSERT_EQ(b.status, Status::kSuccess);
+  EXPECT_EQ(a.updates[0].updates, 10);
+  EXPECT_LE((a.P - b.P).norm() / a.P.norm(), 1e-12);
+  ASSERT_EQ(a.records.size(), b.records.size());
+  for (size_t i = 0; i < a.records.size(); ++i)
+    EXPECT_LE((a.records[i].sigma - b.records[i].sigma).norm() / a.records[i].sigma.norm(),
+              1e-12);
+  // And the update did something: P is far below the unaided one.
+  o.apply_updates = false;
+  EXPECT_LT(b.P(0, 0), 0.5 * AnalyzeCovariance(mw, o).P(0, 0));
+}
+
+std::string ModelPath(const std::string& name) {
+  return std::string(COVPROP_SOURCE_DIR) + "/examples/models/" + name + ".yaml";
+}
+
+TEST(AidedAnalysis, Ins69GnssIsSymmetricPsdAndBoundedByTheFixes) {
+  const LoadedModel m = LoadModelFile(ModelPath("ins69_gnss"));
+  ASSERT_EQ(m.num_states(), 69);
+  ASSERT_EQ(m.measurements.size(), 1u);
+  EXPECT_EQ(m.measurements[0].kind, "position_fix");
+  CovarianceAnalysisOptions o;
+  o.duration = 1900;
+  o.record_interval = 1;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 1900 - 60);
+  EXPECT_EQ(s.updates[0].skipped, 60);
+  EXPECT_EQ(s.P, s.P.transpose());  // exactly symmetric
+  const Eigen::SelfAdjointEigenSolver<Matrix> eig(s.P);
+  EXPECT_GE(eig.eigenvalues().minCoeff(), -1e-12 * eig.eigenvalues().maxCoeff());
+  // Position sigmas after a fix are below the fix's own sigma; in the outage they grow.
+  double before = 0, in_outage = 0, after = 0, last = 0;
+  for (const CovarianceRecord& r : s.records) {
+    if (r.time > 1799 && r.time < 1860) {  // the outage: growing at every record
+      EXPECT_GT(r.sigma(0), last) << r.time;
+      EXPECT_EQ(r.kind, Kind::kPropagated) << r.time;
+    }
+    last = r.sigma(0);
+    if (r.kind == Kind::kUpdated) {
+      EXPECT_LT(r.sigma(0), 3.0) << r.time;
+      EXPECT_LT(r.sigma(2), 5.0) << r.time;
+    }
+    if (r.time == 1799 && r.kind == Kind::kUpdated) before = r.sigma(0);
+    if (r.time == 1859) in_outage = r.sigma(0);
+    if (r.time == 1860 && r.kind == Kind::kUpdated) after = r.sigma(0);
+  }
+  EXPECT_GT(in_outage, before);
+  EXPECT_LT(after, in_outage);
+  // Unaided the position drifts far beyond the fixes' sigma.
+  o.apply_updates = false;
+  EXPECT_GT(std::sqrt(AnalyzeCovariance(m, o).P(0, 0)), 10 * std::sqrt(s.P(0, 0)));
+}
+
+TEST(AidedAnalysis, NoUpdatesIsBitwiseTheUnaidedRun) {
+  const std::string plain = test::kWalkAndGmModel;
+  const std::string aided = plain + R"(measurements:
+  - {name: z, states: {walk.x: 1.0}, sigma: 0.1, period: 0.5}
+)";
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.5;
+  const CovarianceAnalysisSummary a = AnalyzeCovariance(LoadModelString(plain), o);
+  o.apply_updates = false;
+  const CovarianceAnalysisSummary b = AnalyzeCovariance(LoadModelString(aided), o);
+  EXPECT_TRUE(b.updates.empty());
+  EXPECT_EQ(a.P, b.P);
+  ASSERT_EQ(a.records.size(), b.records.size());
+  for (size_t i = 0; i < a.records.size(); ++i) {
+    EXPECT_EQ(a.records[i].time, b.records[i].time);
+    EXPECT_EQ(a.records[i].sigma, b.records[i].sigma);
+    EXPECT_EQ(b.records[i].kind, Kind::kPropagated);
+  }
+  ASSERT_EQ(a.budget_records.size(), b.budget_records.size());
+  for (size_t i = 0; i < a.budget_records.size(); ++i)
+    EXPECT_EQ(a.budget_records[i].variances, b.budget_records[i].variances);
+  EXPECT_EQ(a.warnings, b.warnings);
+}
+
+TEST(AidedAnalysis, EpochsOffTheStepGridAreInputErrors) {
+  for (const std::string schedule : {"    period: 0.3\n", "    period: 1.0\n    start: 0.1\n"}) {
+    const LoadedModel m = LoadModelString(RandomConstant(schedule));
+    try {
+      AnalyzeCovariance(m, CovarianceAnalysisOptions{});
+      ADD_FAILURE() << schedule;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind("CovarianceAnalysisOptions: measurement 'z': ", 0), 0u) << msg;
+      EXPECT_NE(msg.find("whole number"), std::string::npos) << msg;
+    }
+    CovarianceAnalysisOptions o;
+    o.apply_updates = false;  // without updates the schedule does not matter
+    EXPECT_EQ(AnalyzeCovariance(m, o).status, Status::kSuccess);
+  }
+}
+
+}  // namespace
+}  // namespace covprop
