@@ -25,12 +25,18 @@ std::string Fmt(double x, const char* format = "%.6g") {
 }  // namespace
 
 std::string SigmaCsv(const CovarianceAnalysisSummary& s) {
+  // With updates, column `update`: 0 no update at this time, 1 predicted, 2 updated.
+  const bool aided = !s.updates.empty();
   std::ostringstream out;
-  out << "time";
+  out << (aided ? "time,update" : "time");
   for (const std::string& name : s.state_names) out << "," << name;
   out << "\n";
   for (const CovarianceRecord& r : s.records) {
     out << FormatDouble17(r.time);
+    if (aided)
+      out << (r.kind == CovarianceRecordKind::kPredicted ? ",1"
+              : r.kind == CovarianceRecordKind::kUpdated ? ",2"
+                                                         : ",0");
     for (Index i = 0; i < r.sigma.size(); ++i) out << "," << Fmt(r.sigma(i), "%.10g");
     out << "\n";
   }
@@ -63,6 +69,9 @@ void PrintAnalysisTables(const std::string& model_name, const CovarianceAnalysis
     rows.push_back(static_cast<size_t>(std::llround((records.size() - 1) * q / 4.0)));
   std::printf("%s: %lld steps of %g s (%g s), %zu states\n", model_name.c_str(), s.steps, s.dt,
               s.duration, s.state_names.size());
+  for (const MeasurementUpdateCount& u : s.updates)
+    std::printf("measurement %s: %lld updates, %lld skipped in outages\n", u.name.c_str(),
+                u.updates, u.skipped);
   std::printf("%-24s %-6s", "sigma", "unit");
   for (size_t r : rows) std::printf(" %12s", ("t=" + Fmt(records[r].time)).c_str());
   std::printf("\n");
@@ -91,7 +100,7 @@ void PrintAnalysisTables(const std::string& model_name, const CovarianceAnalysis
 }
 
 std::string SigmaPlotScript(const std::string& model_name, const CovarianceAnalysisSummary& s,
-                            bool png) {
+                            bool png, const std::vector<std::pair<double, double>>& outages) {
   const std::vector<Index>& nav = s.navigation_states;
   std::string data;
   for (const CovarianceRecord& r : s.records) {
@@ -110,6 +119,11 @@ std::string SigmaPlotScript(const std::string& model_name, const CovarianceAnaly
      << "set multiplot layout " << panels << ",1 title "
      << GnuplotQuote(model_name + ": navigation error sigma") << "\n"
      << "set logscale y\nset grid\nset key left top\nset xlabel 'time [min]'\n";
+  for (const auto& [t0, t1] : outages)  // grey bands behind the curves
+    if (t1 >= 0 && t0 <= s.duration)
+      gp << "set object rect from first " << Fmt(std::max(t0, 0.0) / 60.0, "%.10g")
+         << ", graph 0 to first " << Fmt(std::min(t1, s.duration) / 60.0, "%.10g")
+         << ", graph 1 behind fillcolor rgb '#e0e0e0' fillstyle solid noborder\n";
   for (size_t p = 0; p < panels; ++p) {
     const size_t first = static_cast<size_t>(nav[3 * p]);
     gp << "set ylabel " << GnuplotQuote("sigma [" + s.state_units[first] + "]") << "\nplot ";
@@ -154,6 +168,12 @@ std::string AnalyzeJson(const LoadedModel& model, const CovarianceAnalysisSummar
                    "\": " + FormatDouble17(s.records.back().sigma(i));
   }
   json.AddRaw("final_sigma", final_sigma + "}");
+  std::string updates = "{";
+  for (size_t k = 0; k < s.updates.size(); ++k)
+    updates += (k ? ", \"" : "\"") + JsonEscape(s.updates[k].name) + "\": {\"updates\": " +
+               std::to_string(s.updates[k].updates) +
+               ", \"skipped\": " + std::to_string(s.updates[k].skipped) + "}";
+  json.Add("apply_updates", !s.updates.empty()).AddRaw("updates", updates + "}");
   return json.Str();
 }
 

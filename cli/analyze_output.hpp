@@ -5,12 +5,15 @@
 /// plot and the JSON summary (formats in docs/analysis.md).
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "covprop/analysis/covariance_analysis.hpp"
 
 namespace covprop::cli {
 
-/// `time,<every state>`: the sigma of every state at every record.
+/// `time,<every state>`: the sigma of every state at every record; with updates
+/// `time,update,<every state>`, update 0 (none at this time), 1 (predicted) or 2 (updated).
 std::string SigmaCsv(const CovarianceAnalysisSummary& s);
 
 /// `time,state,unit,sigma,source,variance,percent`: each navigation state and source at each
@@ -21,9 +24,11 @@ std::string BudgetCsv(const CovarianceAnalysisSummary& s);
 void PrintAnalysisTables(const std::string& model_name, const CovarianceAnalysisSummary& s);
 
 /// gnuplot script (data included, image on standard output) of the navigation sigmas against
-/// time, one panel per three states, log scale; `png` else svg.
+/// time, one panel per three states, log scale; `png` else svg. `outages` [s] are shaded (the
+/// measurements' outages when updates were applied).
 std::string SigmaPlotScript(const std::string& model_name, const CovarianceAnalysisSummary& s,
-                            bool png);
+                            bool png,
+                            const std::vector<std::pair<double, double>>& outages = {});
 
 /// The files a run named (empty when not asked for; plot empty when none was written).
 struct AnalyzeFiles {

@@ -1,8 +1,9 @@
 /// \file
 /// `covprop analyze MODEL.yaml --duration T [--dt DT] [--trajectory FILE] [--csv FILE]
-/// [--plot FILE.png|svg] [--budget FILE.csv] [--json]`: covariance analysis of a model file —
-/// the sigma of every state over time, the error budget of the navigation states, and a plot of
-/// the navigation sigma growth (docs/analysis.md). The analysis is one library call,
+/// [--plot FILE.png|svg] [--budget FILE.csv] [--no-updates] [--json]`: covariance analysis of
+/// a model file — the sigma of every state over time (with the file's measurements applied
+/// unless --no-updates), the error budget of the navigation states, and a plot of the
+/// navigation sigmas (docs/analysis.md). The analysis is one library call,
 /// covprop::AnalyzeCovariance (covprop/analysis/covariance_analysis.hpp); this file checks the
 /// arguments and hands the summary to analyze_output.hpp.
 
@@ -44,6 +45,7 @@ struct AnalyzeArgs {
   std::string budget_path;
   bool json = false;
   bool no_progress = false;
+  bool no_updates = false;
 };
 
 // Whole number of `step`s in `span` (to 1e-9 relative), else bad input naming both options.
@@ -105,6 +107,7 @@ CovarianceAnalysisOptions Options(const AnalyzeArgs& args, const LoadedModel& lo
     WholeSteps(o.record_interval, o.dt, "--record-every " + Fmt(o.record_interval) +
                                             " must be a whole number (>= 1) of --dt steps");
   }
+  o.apply_updates = !args.no_updates;
   if (!args.trajectory_path.empty()) {
     if (loaded.discrete) FailBadInput("--trajectory needs a continuous-time model");
     o.trajectory = ReadTrajectoryFile(args.trajectory_path);
@@ -123,7 +126,11 @@ std::string Plot(const AnalyzeArgs& args, const LoadedModel& loaded,
     return note;
   }
   std::string image;
-  if (!RunGnuplot(gnuplot, SigmaPlotScript(loaded.name, s, png), &image))
+  std::vector<std::pair<double, double>> outages;
+  if (!s.updates.empty())
+    for (const MeasurementSpec& m : loaded.measurements)
+      outages.insert(outages.end(), m.schedule.outages.begin(), m.schedule.outages.end());
+  if (!RunGnuplot(gnuplot, SigmaPlotScript(loaded.name, s, png, outages), &image))
     throw CliError(kExitFailure, "gnuplot failed to write " + args.plot_path);
   WriteTextFile(args.plot_path, image);
   if (!args.json) std::printf("\nplot: %s\n", args.plot_path.c_str());
@@ -204,9 +211,12 @@ CommandAction SetupAnalyze(CLI::App* cmd) {
   cmd->add_option("--plot", args->plot_path,
                   "plot the navigation sigmas (FILE.png or FILE.svg, with gnuplot)")
       ->check(NonEmptyFileName);
+  cmd->add_flag("--no-updates", args->no_updates,
+                "ignore the model file's measurements (the unaided analysis)");
   cmd->add_flag("--json", args->json, "print a JSON summary on standard output");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar on a terminal");
-  cmd->footer("Exit status: 0 done (warnings on stderr), 1 failure (overflow), 2 bad input, "
+  cmd->footer("Exit status: 0 done (warnings on stderr), 1 failure (overflow, an update "
+              "that failed), 2 bad input, "
               "130 interrupted (nothing written).");
   return [args]() { return RunAnalyze(*args); };
 }

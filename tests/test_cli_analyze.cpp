@@ -2,7 +2,9 @@
 // P = P0 + q t, first-order Gauss-Markov), the error budget (parts sum to sigma^2, the P0 and
 // noise parts equal their closed forms), JSON (the same numbers as the library call
 // covprop::AnalyzeCovariance), the plot (or the note without gnuplot; no file left beside it),
-// a trajectory run of the 69-state INS model, and bad inputs (exit 2, one line, no files).
+// a trajectory run of the 69-state INS model, measurement updates (the CSV's update column
+// against the scalar Kalman recursion, JSON update counts, --no-updates), and bad inputs (exit 2,
+// one line, no files).
 
 #include <gtest/gtest.h>
 
@@ -204,6 +206,82 @@ TEST_F(CliAnalyzeTest, TrajectoryRunOfTheInsModel) {
   const auto bad = WriteText("bad.csv", traj(0) + "9,1,2\n");
   ExpectBadInput({"analyze", ins, "--duration", "1", "--dt", "0.1", "--trajectory", bad},
                  "bad.csv:7: row has 3 columns");
+}
+
+// The walk + Gauss-Markov model with x measured (sigma 0.5) every second, one outage.
+std::string AidedModel() {
+  return std::string(kModel) + R"(measurements:
+  - name: fix
+    states: {walk.x: 1.0}
+    sigma: 0.5
+    period: 1.0
+    outages: [[4.5, 6.5]]
+)";
+}
+
+TEST_F(CliAnalyzeTest, UpdatesMarkPredictedAndUpdatedRows) {
+  const auto aided = WriteText("aided.yaml", AidedModel());
+  const RunResult r = Run({"analyze", aided, "--csv", PathOf("s.csv"), "--record-every", "1",
+                           "--budget", PathOf("b.csv")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "measurement fix: 8 updates, 2 skipped in outages")) << r.out;
+  EXPECT_FALSE(Exists(PathOf("b.csv")));  // no budget with updates (a warning says so)
+  EXPECT_TRUE(Contains(r.err, "error budget: not computed")) << r.err;
+  const auto rows = Csv(ReadText(PathOf("s.csv")));
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"time", "update", "walk.x", "gm.y"}));
+  ASSERT_EQ(rows.size(), 1u + 11u + 8u);  // header, t = 0..10, a predicted row per update
+  // The walk between updates grows by q (t - t_last); an update makes p r / (p + r).
+  double updated = 4.0, t_last = 0.0;  // P0 of x at t = 0
+  int updates = 0;
+  for (size_t k = 1; k < rows.size(); ++k) {
+    const double t = std::stod(rows[k][0]), x = std::stod(rows[k][2]);
+    const std::string kind = rows[k][1];
+    const bool epoch = t >= 1 && !(t >= 4.5 && t <= 6.5);
+    if (kind == "2") {
+      ++updates;
+      const double p = updated + 0.3 * (t - t_last);
+      updated = p * 0.25 / (p + 0.25);
+      t_last = t;
+      EXPECT_NEAR(x * x, updated, 1e-9 * updated) << t;  // 10 digits in the CSV
+      EXPECT_EQ(rows[k - 1][0], rows[k][0]);
+      EXPECT_EQ(rows[k - 1][1], "1");
+      continue;
+    }
+    const double grown = updated + 0.3 * (t - t_last);  // predicted or propagated
+    EXPECT_NEAR(x * x, grown, 1e-9 * grown) << t;
+    if (kind == "1") {
+      EXPECT_TRUE(epoch) << t;
+    } else {
+      EXPECT_EQ(kind, "0");
+      EXPECT_FALSE(epoch) << t;
+    }
+  }
+  EXPECT_EQ(updates, 8);
+}
+
+TEST_F(CliAnalyzeTest, JsonUpdateCountsAndNoUpdatesIsTheUnaidedRun) {
+  const auto aided = WriteText("aided.yaml", AidedModel());
+  RunResult r = Run({"analyze", aided, "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"apply_updates\": true")) << r.out;
+  EXPECT_TRUE(Contains(r.out, "\"updates\": {\"fix\": {\"updates\": 8, \"skipped\": 2}}"))
+      << r.out;
+  CovarianceAnalysisOptions o;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(LoadModelFile(aided), o);
+  EXPECT_EQ(JsonNumber(r.out, "walk.x"), s.records.back().sigma(0));
+  EXPECT_EQ(JsonNumber(r.out, "records"), static_cast<double>(s.records.size()));
+  // --no-updates: the CSV of the model without measurements, byte for byte.
+  r = Run({"analyze", aided, "--no-updates", "--csv", PathOf("a.csv"), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"apply_updates\": false")) << r.out;
+  EXPECT_TRUE(Contains(r.out, "\"updates\": {}")) << r.out;
+  ASSERT_EQ(Run({"analyze", model_, "--csv", PathOf("u.csv")}).code, 0);
+  EXPECT_EQ(ReadText(PathOf("a.csv")), ReadText(PathOf("u.csv")));
+  // An epoch off the step grid is bad input.
+  const auto off = WriteText("off.yaml", std::string(kModel) +
+                                             "measurements:\n  - {name: z, states: {walk.x: 1}, "
+                                             "sigma: 1, period: 0.75}\n");
+  ExpectBadInput({"analyze", off, "--csv", PathOf("s.csv")}, "measurement 'z': period 0.75");
 }
 
 TEST_F(CliAnalyzeTest, BadInputs) {
