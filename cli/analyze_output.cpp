@@ -174,6 +174,9 @@ std::string AnalyzeJson(const LoadedModel& model, const CovarianceAnalysisSummar
                std::to_string(s.updates[k].updates) +
                ", \"skipped\": " + std::to_string(s.updates[k].skipped) + "}";
   json.Add("apply_updates", !s.updates.empty()).AddRaw("updates", updates + "}");
+  std::vector<std::string> consider;
+  for (const Index i : s.consider_states) consider.push_back(s.state_names[static_cast<size_t>(i)]);
+  json.Add("consider_states", consider);
   return json.Str();
 }
 

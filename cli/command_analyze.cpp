@@ -18,6 +18,7 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -46,6 +47,7 @@ struct AnalyzeArgs {
   bool json = false;
   bool no_progress = false;
   bool no_updates = false;
+  std::vector<std::string> consider;
 };
 
 // Whole number of `step`s in `span` (to 1e-9 relative), else bad input naming both options.
@@ -108,6 +110,7 @@ CovarianceAnalysisOptions Options(const AnalyzeArgs& args, const LoadedModel& lo
                                             " must be a whole number (>= 1) of --dt steps");
   }
   o.apply_updates = !args.no_updates;
+  o.consider_states = args.consider;
   if (!args.trajectory_path.empty()) {
     if (loaded.discrete) FailBadInput("--trajectory needs a continuous-time model");
     o.trajectory = ReadTrajectoryFile(args.trajectory_path);
@@ -213,6 +216,10 @@ CommandAction SetupAnalyze(CLI::App* cmd) {
       ->check(NonEmptyFileName);
   cmd->add_flag("--no-updates", args->no_updates,
                 "ignore the model file's measurements (the unaided analysis)");
+  cmd->add_option("--consider", args->consider,
+                  "consider states (Schmidt-Kalman): state or block names, comma-separated, "
+                  "carried but not estimated by the updates")
+      ->delimiter(',');
   cmd->add_flag("--json", args->json, "print a JSON summary on standard output");
   cmd->add_flag("--no-progress", args->no_progress, "no progress bar on a terminal");
   cmd->footer("Exit status: 0 done (warnings on stderr), 1 failure (overflow, an update "

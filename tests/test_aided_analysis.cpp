@@ -2,7 +2,8 @@
 // form of a random constant measured every T, a walk + Gauss-Markov model against a dense
 // Kalman recursion written here, an outage against the unaided closed form, the sequential
 // scalar updates against the full-R Joseph update, symmetry and PSD on the bundled
-// ins69_gnss model, apply_updates = false bitwise the unaided run, epochs off the grid.
+// ins69_gnss model, apply_updates = false bitwise the unaided run, consider states
+// (Schmidt-Kalman) against a dense recursion, epochs off the grid.
 
 #include <gtest/gtest.h>
 
@@ -293,6 +294,80 @@ TEST(AidedAnalysis, NoUpdatesIsBitwiseTheUnaidedRun) {
   for (size_t i = 0; i < a.budget_records.size(); ++i)
     EXPECT_EQ(a.budget_records[i].variances, b.budget_records[i].variances);
   EXPECT_EQ(a.warnings, b.warnings);
+}
+
+// Schmidt-Kalman: a random walk a and a Gauss-Markov c estimated, a random-constant bias b
+// considered; z1 = a + b every second (diagonal R: scalar updates), z2 = (a + c, c) every 2 s
+// with a full R. Against a dense recursion here with the gain's consider row zeroed and the
+// product Joseph form.
+TEST(AidedAnalysis, ConsiderStatesMatchADenseSchmidtKalmanRecursion) {
+  const std::string yaml = R"(name: sk
+dt: 0.5
+duration: 8
+blocks:
+  - name: nav
+    type: custom
+    states: [a, c]
+    F: [[0.0, 0.0], [0.0, -0.5]]
+    G: [[1.0, 0.0], [0.0, 1.0]]
+    Qc: [[0.1, 0.0], [0.0, 0.2]]
+    initial_sigma: [2.0, 0.5]
+  - name: bias
+    type: custom
+    states: [b]
+    F: [[0.0]]
+    initial_sigma: [1.0]
+measurements:
+  - {name: z1, states: {nav.a: 1.0, bias.b: 1.0}, sigma: 0.5, period: 1.0}
+  - name: z2
+    rows: [{states: {nav.a: 1.0, nav.c: 1.0}}, {states: {nav.c: 1.0}}]
+    R: [[1.0, 0.3], [0.3, 2.0]]
+    period: 2.0
+)";
+  const LoadedModel m = LoadModelString(yaml);
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.5;
+  o.consider_states = {"bias"};
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.consider_states, (std::vector<Eigen::Index>{2}));
+  EXPECT_EQ(s.updates[0].updates, 8);
+  EXPECT_EQ(s.updates[1].updates, 4);
+
+  const double dt = 0.5;
+  Eigen::Matrix3d Phi = Eigen::Vector3d(1.0, std::exp(-0.5 * dt), 1.0).asDiagonal();
+  Eigen::Matrix3d Qd = Eigen::Vector3d(0.1 * dt, 0.2 * (1 - std::exp(-dt)), 0.0).asDiagonal();
+  Eigen::Matrix3d P = Eigen::Vector3d(4.0, 0.25, 1.0).asDiagonal();
+  auto schmidt = [&P](const Matrix& H, const Matrix& R) {
+    const Matrix S = H * P * H.transpose() + R;
+    Matrix K = P * H.transpose() * S.inverse();
+    K.row(2).setZero();  // the consider state
+    const Matrix A = Matrix::Identity(3, 3) - K * H;
+    P = A * P * A.transpose() + K * R * K.transpose();
+  };
+  Matrix H1(1, 3), H2(2, 3), R1(1, 1), R2(2, 2);
+  H1 << 1, 0, 1;
+  H2 << 1, 1, 0, 0, 1, 0;
+  R1 << 0.25;
+  R2 << 1.0, 0.3, 0.3, 2.0;
+  for (int k = 1; k <= 16; ++k) {
+    P = Phi * P * Phi.transpose() + Qd;
+    if (k % 2 == 0) schmidt(H1, R1);
+    if (k % 4 == 0) schmidt(H2, R2);
+  }
+  EXPECT_LE((s.P - Matrix(P)).norm() / P.norm(), 1e-12);
+  EXPECT_NEAR(s.P(2, 2), 1.0, 1e-15);  // a considered random constant keeps its variance
+  EXPECT_EQ(s.P, s.P.transpose());
+  // Estimating the bias too does better on a than considering it.
+  o.consider_states.clear();
+  const CovarianceAnalysisSummary full = AnalyzeCovariance(m, o);
+  EXPECT_LT(full.P(0, 0), s.P(0, 0));
+  EXPECT_LT(full.P(2, 2), 0.5);
+  // A single state name works as well; an unknown one is bad input.
+  o.consider_states = {"bias.b"};
+  EXPECT_EQ(AnalyzeCovariance(m, o).P, s.P);
+  o.consider_states = {"nav.q"};
+  EXPECT_THROW(AnalyzeCovariance(m, o), InputError);
 }
 
 TEST(AidedAnalysis, EpochsOffTheStepGridAreInputErrors) {

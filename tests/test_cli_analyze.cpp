@@ -277,6 +277,16 @@ TEST_F(CliAnalyzeTest, JsonUpdateCountsAndNoUpdatesIsTheUnaidedRun) {
   EXPECT_TRUE(Contains(r.out, "\"updates\": {}")) << r.out;
   ASSERT_EQ(Run({"analyze", model_, "--csv", PathOf("u.csv")}).code, 0);
   EXPECT_EQ(ReadText(PathOf("a.csv")), ReadText(PathOf("u.csv")));
+  // --consider: the library's Schmidt-Kalman run; an unknown name is bad input.
+  r = Run({"analyze", aided, "--consider", "gm,walk.x", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.out, "\"consider_states\": [\"walk.x\", \"gm.y\"]")) << r.out;
+  o.consider_states = {"walk.x", "gm"};
+  const CovarianceAnalysisSummary c = AnalyzeCovariance(LoadModelFile(aided), o);
+  EXPECT_EQ(JsonNumber(r.out, "walk.x"), c.records.back().sigma(0));
+  EXPECT_GT(c.records.back().sigma(0), s.records.back().sigma(0));  // nothing estimated
+  ExpectBadInput({"analyze", aided, "--consider", "nope", "--csv", PathOf("s.csv")},
+                 "consider_states: no state or block named 'nope'");
   // An epoch off the step grid is bad input.
   const auto off = WriteText("off.yaml", std::string(kModel) +
                                              "measurements:\n  - {name: z, states: {walk.x: 1}, "

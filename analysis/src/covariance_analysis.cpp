@@ -69,6 +69,24 @@ struct Epochs {
   Matrix H;                             // dense H (full R only)
 };
 
+// The consider states of the options (a state or a whole block per name), increasing.
+std::vector<Index> ConsiderStates(const LinearModel& model, const CovarianceAnalysisOptions& o) {
+  std::vector<Index> out;
+  for (const std::string& name : o.consider_states) {
+    if (const auto i = model.states.Find(name)) {
+      out.push_back(*i);
+    } else if (const auto b = model.states.FindBlock(name)) {
+      const StateBlock& block = model.states.block(*b);
+      for (Index i = 0; i < block.size(); ++i) out.push_back(block.offset + i);
+    } else {
+      Fail("consider_states: no state or block named '" + name + "'");
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 // The epochs of every measurement; throws InputError for epochs off the dt grid.
 std::vector<Epochs> ScheduleUpdates(const Input& in, const CovarianceAnalysisOptions& o,
                                     const CovarianceAnalysisSummary& s) {
@@ -153,6 +171,7 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
   }
   s.navigation_states = in.nav;
   std::vector<Epochs> epochs = ScheduleUpdates(in, o, s);
+  s.consider_states = ConsiderStates(model, o);
   for (const Epochs& e : epochs) s.updates.push_back({e.spec->name, 0, 0});
   const double dt = s.dt;
   const long long steps = s.steps, stride = s.record_stride;
@@ -238,6 +257,7 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
   // The updates due at step k, in file order; records the predicted and the updated sigmas
   // when k is a record step. False (status set) when an innovation covariance fails.
   analysis_internal::ScalarJosephUpdater scalar;
+  scalar.SetConsider(s.consider_states);
   long long next_epoch = epochs.empty() ? -1 : steps + 1;
   for (const Epochs& e : epochs)
     if (e.next <= e.last) next_epoch = std::min(next_epoch, e.next);
@@ -259,7 +279,9 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
           }
           updated = true;
           bool ok = true;
-          if (e.full) {
+          if (e.full && !s.consider_states.empty()) {
+            ok = analysis_internal::ConsiderJosephUpdate(&P, e.H, m.R, s.consider_states);
+          } else if (e.full) {
             ok = e.full->Update(&P, e.H, m.R).status == Status::kSuccess;
           } else {
             for (Index r = 0; r < m.size() && ok; ++r)

@@ -4,7 +4,10 @@
 
 #include "covariance_analysis_update.hpp"
 
+#include <Eigen/Cholesky>
 #include <cmath>
+
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop::analysis_internal {
 
@@ -19,6 +22,7 @@ bool ScalarJosephUpdater::Update(Matrix* P, const MeasurementRow& h, double r) {
   s_ = s;
   if (!(s > 0) || !std::isfinite(s)) return false;
   k_ = u_ / s;
+  for (const Eigen::Index i : consider_) k_(i) = 0.0;  // Schmidt-Kalman: not estimated
   // (I - k h) P (I - k h)^T + r k k^T = P - k u^T - u k^T + (h P h^T + r) k k^T, for any k;
   // the upper triangle, mirrored.
   for (Eigen::Index j = 0; j < n; ++j) {
@@ -30,6 +34,24 @@ bool ScalarJosephUpdater::Update(Matrix* P, const MeasurementRow& h, double r) {
     }
   }
   return true;
+}
+
+bool ConsiderJosephUpdate(Matrix* P, const Matrix& H, const Matrix& R,
+                          const std::vector<Eigen::Index>& consider) {
+  Matrix& p = *P;
+  const Matrix U = p * H.transpose();
+  Matrix S = H * U + R;
+  Symmetrize(&S);
+  const Eigen::LLT<Matrix> llt(S);
+  if (llt.info() != Eigen::Success) return false;
+  Matrix K = llt.solve(U.transpose()).transpose();
+  for (const Eigen::Index i : consider) K.row(i).setZero();
+  const Matrix KS = K * S;
+  p.noalias() -= K * U.transpose();
+  p.noalias() -= U * K.transpose();
+  p.noalias() += KS * K.transpose();
+  Symmetrize(&p);
+  return p.allFinite();
 }
 
 }  // namespace covprop::analysis_internal

@@ -64,6 +64,10 @@ struct CovarianceAnalysisOptions {
   /// the unaided analysis, bitwise as for a model without measurements. With updates applied
   /// the error budget is not computed (a warning says so).
   bool apply_updates = true;
+  /// Consider states (Schmidt-Kalman): state names, or block names for all of a block's
+  /// states, that the updates carry but do not estimate (their gain rows are zero). Empty: every
+  /// state is estimated. Unknown names are an InputError.
+  std::vector<std::string> consider_states;
   /// Threads of the predict kernel: 0 = TBB's default, 1 = serial, k > 1 = at most k. The
   /// results do not depend on it.
   int num_threads = 0;
@@ -145,6 +149,8 @@ struct CovarianceAnalysisSummary {
   std::vector<CovarianceRecord> records;
   /// Per measurement of the model, in file order, when updates were applied (else empty).
   std::vector<MeasurementUpdateCount> updates;
+  /// The consider states (indices, increasing) resolved from the options.
+  std::vector<Eigen::Index> consider_states;
   Matrix P;  ///< the covariance after steps_done steps
   /// The budget: its sources and the table at t = 0, every budget_stride steps and at the end.
   /// Empty when it was not computed (error_budget off, or a discrete model).
