@@ -92,6 +92,14 @@ TEST(AidedAnalysis, StartStopAndAnUpdateAtTimeZero) {
   EXPECT_LE(Rel(s.P(0, 0), 4.0 * 0.25 / (0.25 + 4 * 4.0)), 1e-12);  // nothing after t = 6
   EXPECT_EQ(s.records.back().time, 10.0);
   EXPECT_EQ(s.records.back().kind, Kind::kPropagated);
+  // Another measurement's epochs after the stop do not revive it.
+  const LoadedModel two = LoadModelString(
+      RandomConstant("    period: 2.0\n    start: 0\n    stop: 6.5\n") +
+      "  - {name: w, states: {c.x: 1.0}, sigma: 10.0, period: 1.0}\n");
+  const CovarianceAnalysisSummary t = AnalyzeCovariance(two, o);
+  ASSERT_EQ(t.updates.size(), 2u);
+  EXPECT_EQ(t.updates[0].updates, 4);
+  EXPECT_EQ(t.updates[1].updates, 10);
 }
 
 // The walk + Gauss-Markov model of the analysis tests with z = x + y (sigma 0.7) every 1.5 s

@@ -267,7 +267,7 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
     next_epoch = steps + 1;
     for (size_t i = 0; i < epochs.size(); ++i) {
       Epochs& e = epochs[i];
-      if (e.next == k) {
+      if (e.next == k && e.next <= e.last) {
         const MeasurementSpec& m = *e.spec;
         const double tj = m.schedule.start + static_cast<double>(e.j) * m.schedule.period;
         if (m.schedule.InOutage(tj)) {
