@@ -177,6 +177,19 @@ TEST(FilterSteadyState, StableUnmeasuredStateIsFine) {
   EXPECT_NEAR(s.discrete.P_prior(1, 1) / (q1 * tau / 2), 1.0, 1e-13);  // unchanged by updates
 }
 
+TEST(FilterSteadyState, NoMeasurementsGiveTheUnaidedSteadyState) {
+  // p = 0: the Riccati equations reduce to Lyapunov/Stein; a Gauss-Markov process keeps
+  // q tau / 2 (continuous) and Q_d / (1 - phi^2) = q tau / 2 as well (discrete).
+  const double q = 0.3, tau = 20.0, dt = 1.0;
+  const LinearModel model = Model(M1(-1.0 / tau), M1(1.0), M1(q));
+  const FilterSteadyStateSummary s =
+      FilterSteadyState(model, EquationKind::kContinuous, MakeMeasurementSet(model, {}), Dt(dt));
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_NEAR(s.continuous.P_prior(0, 0) / (q * tau / 2), 1.0, 1e-13);
+  EXPECT_NEAR(s.discrete.P_prior(0, 0) / (q * tau / 2), 1.0, 1e-13);
+  EXPECT_EQ(s.discrete.P_posterior(0, 0), s.discrete.P_prior(0, 0));
+}
+
 // ---------------------------------------------------------------- no steady state
 
 TEST(FilterSteadyState, UnmeasuredRandomWalkIsNamedAndTheRestSolved) {

@@ -74,6 +74,11 @@ bool Cayley(const RiccatiProblem& pr, const Matrix& Hq, const Matrix& Lg, double
   const Matrix Z = SolveTransposed(lu_a, Hq).transpose();  // H Ag^{-1}
   *H = 2.0 * gamma * Matrix(lu_k.solve(Z));
   Symmetrize(H);
+  if (V.cols() == 0) {  // no measurements
+    G->L = Matrix(n, 0);
+    G->D = Matrix(0, 0);
+    return E->allFinite() && H->allFinite();
+  }
   // Orthonormal basis of range(V) (rank-revealing: a rank-deficient C gives fewer columns).
   const Eigen::ColPivHouseholderQR<Matrix> qr(V);
   const Index r = qr.rank();
