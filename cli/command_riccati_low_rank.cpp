@@ -21,14 +21,6 @@
 namespace covprop::cli {
 namespace {
 
-std::string ComplexList(const std::vector<std::complex<double>>& values) {
-  std::string out = "[";
-  for (size_t k = 0; k < values.size(); ++k)
-    out += std::string(k ? ", " : "") + "[" + JsonObject::Number(values[k].real()) + ", " +
-           JsonObject::Number(values[k].imag()) + "]";
-  return out + "]";
-}
-
 std::string Json(const LowRankRiccatiSummary& s, const RiccatiLowRankArgs& args) {
   JsonObject json;
   json.Add("command", "riccati")
@@ -39,30 +31,9 @@ std::string Json(const LowRankRiccatiSummary& s, const RiccatiLowRankArgs& args)
       .Add("method", "radi")
       .Add("requested_method", args.method)
       .Add("shift_strategy", "penzl")
-      .Add("status", ToString(s.status))
-      .Add("message", s.message)
-      .Add("relative_residual", s.relative_residual)
-      .Add("rhs_relative_residual", s.rhs_relative_residual)
-      .Add("exact_residual", s.exact_residual)
-      .Add("seconds", s.seconds)
-      .Add("iterations", s.iterations)
-      .Add("rank", s.rank)
-      .Add("columns_before_compression", s.columns_before_compression)
-      .Add("factorizations", s.factorizations)
-      .Add("factorization", s.factorization)
-      .Add("warnings", s.warnings)
-      .Add("generalized", s.generalized)
-      .Add("cross_covariance", false)
-      .Add("symmetric", s.symmetric)
-      .Add("factor", true)
-      .AddRaw("residual_history", JsonNumberArray(s.residual_history))
-      .AddRaw("shifts", ComplexList(s.shifts))
-      .Add("seconds_shifts", s.seconds_shifts)
-      .Add("seconds_iteration", s.seconds_iteration)
-      .Add("seconds_factorization", s.seconds_factorization)
-      .Add("seconds_compression", s.seconds_compression)
-      .Add("seconds_residual", s.seconds_residual)
-      .Add("output", args.factor_path);
+      .Add("cross_covariance", false);
+  AddLowRankSolve(&json, s, ToString(s.status));
+  json.Add("output", args.factor_path);
   if (args.gain_path.empty()) json.AddNull("gain");
   else json.Add("gain", args.gain_path);
   return json.Str();

@@ -147,6 +147,14 @@ std::string JsonNumberArray(const std::vector<double>& values) {
   return json + "]";
 }
 
+std::string JsonComplexArray(const std::vector<std::complex<double>>& values) {
+  std::string json = "[";
+  for (size_t k = 0; k < values.size(); ++k)
+    json += std::string(k ? ", " : "") + "[" + JsonObject::Number(values[k].real()) + ", " +
+            JsonObject::Number(values[k].imag()) + "]";
+  return json + "]";
+}
+
 std::string JsonStringArray(const std::vector<std::string>& values) {
   std::string json = "[";
   for (size_t i = 0; i < values.size(); ++i)

@@ -3,6 +3,7 @@
 /// The tool's small JSON writer: escaped strings and one object with its keys in order (the
 /// `--json` output of every command).
 
+#include <complex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -42,5 +43,36 @@ class JsonObject {
 std::string JsonNumberArray(const std::vector<double>& values);
 /// A JSON array of strings.
 std::string JsonStringArray(const std::vector<std::string>& values);
+/// A JSON array of [re, im] pairs.
+std::string JsonComplexArray(const std::vector<std::complex<double>>& values);
+
+/// The members every low-rank solve reports (LowRankSummary of `lyap --b`,
+/// LowRankRiccatiSummary of `riccati --b`: the same field names), from "status" to the
+/// timings, in one order for both commands.
+template <class LowRankSolveSummary>
+void AddLowRankSolve(JsonObject* json, const LowRankSolveSummary& s, const char* status) {
+  json->Add("status", status)
+      .Add("message", s.message)
+      .Add("relative_residual", s.relative_residual)
+      .Add("rhs_relative_residual", s.rhs_relative_residual)
+      .Add("exact_residual", s.exact_residual)
+      .Add("seconds", s.seconds)
+      .Add("iterations", s.iterations)
+      .Add("rank", s.rank)
+      .Add("columns_before_compression", s.columns_before_compression)
+      .Add("factorizations", s.factorizations)
+      .Add("factorization", s.factorization)
+      .Add("warnings", s.warnings)
+      .Add("generalized", s.generalized)
+      .Add("symmetric", s.symmetric)
+      .Add("factor", true)
+      .AddRaw("residual_history", JsonNumberArray(s.residual_history))
+      .AddRaw("shifts", JsonComplexArray(s.shifts))
+      .Add("seconds_shifts", s.seconds_shifts)
+      .Add("seconds_iteration", s.seconds_iteration)
+      .Add("seconds_factorization", s.seconds_factorization)
+      .Add("seconds_compression", s.seconds_compression)
+      .Add("seconds_residual", s.seconds_residual);
+}
 
 }  // namespace covprop::cli

@@ -30,20 +30,15 @@ std::string NoUniqueSolutionText(const LyapunovSummary& s) {
 namespace {
 
 std::string OffendingJson(const LyapunovSummary& s) {
-  auto complex_json = [](const std::complex<double>& z) {
-    return std::string("[") + JsonObject::Number(z.real()) + ", " + JsonObject::Number(z.imag()) +
-           "]";
-  };
+  // Each pair as [[re, im], [re, im]].
   std::string json = "[";
   for (size_t k = 0; k < s.offending_eigenvalues.size(); ++k) {
     if (k) json += ", ";
-    json += std::string("[") + complex_json(s.offending_eigenvalues[k].first) + ", " +
-            complex_json(s.offending_eigenvalues[k].second) + "]";
+    json += JsonComplexArray({s.offending_eigenvalues[k].first, s.offending_eigenvalues[k].second});
   }
-  return json + "]";
+  json += "]";
+  return json;
 }
-
-std::string ComplexArray(const std::vector<std::complex<double>>& values);
 
 }  // namespace
 
@@ -78,18 +73,6 @@ std::string SummaryJson(const LyapunovSummary& s, const LyapArgs& args, int n, b
   return json.Str();
 }
 
-namespace {
-
-std::string ComplexArray(const std::vector<std::complex<double>>& values) {
-  std::string json = "[";
-  for (size_t k = 0; k < values.size(); ++k)
-    json += std::string(k ? ", " : "") + "[" + JsonObject::Number(values[k].real()) + ", " +
-            JsonObject::Number(values[k].imag()) + "]";
-  return json + "]";
-}
-
-}  // namespace
-
 std::string LowRankJson(const LowRankSummary& s, const LyapArgs& args, const char* strategy) {
   JsonObject json;
   json.Add("command", "lyap")
@@ -97,30 +80,9 @@ std::string LowRankJson(const LowRankSummary& s, const LyapArgs& args, const cha
       .Add("kind", ToString(s.kind))
       .Add("method", "lr-adi")
       .Add("requested_method", args.method)
-      .Add("shift_strategy", strategy)
-      .Add("status", ToString(s.status))
-      .Add("message", s.message)
-      .Add("relative_residual", s.relative_residual)
-      .Add("rhs_relative_residual", s.rhs_relative_residual)
-      .Add("exact_residual", s.exact_residual)
-      .Add("seconds", s.seconds)
-      .Add("iterations", s.iterations)
-      .Add("rank", s.rank)
-      .Add("columns_before_compression", s.columns_before_compression)
-      .Add("factorizations", s.factorizations)
-      .Add("factorization", s.factorization)
-      .Add("warnings", s.warnings)
-      .Add("generalized", s.generalized)
-      .Add("symmetric", s.symmetric)
-      .Add("factor", true)
-      .AddRaw("residual_history", JsonNumberArray(s.residual_history))
-      .AddRaw("shifts", ComplexArray(s.shifts))
-      .Add("seconds_shifts", s.seconds_shifts)
-      .Add("seconds_iteration", s.seconds_iteration)
-      .Add("seconds_factorization", s.seconds_factorization)
-      .Add("seconds_compression", s.seconds_compression)
-      .Add("seconds_residual", s.seconds_residual)
-      .Add("output", args.factor_path);
+      .Add("shift_strategy", strategy);
+  AddLowRankSolve(&json, s, ToString(s.status));
+  json.Add("output", args.factor_path);
   return json.Str();
 }
 

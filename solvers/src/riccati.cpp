@@ -17,6 +17,7 @@
 #include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/riccati.hpp"
 #include "covprop/solvers/internal/schur.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop {
 
@@ -132,7 +133,6 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 // is diagnosed: a boundary eigenvalue of the pencil is only computed to about sqrt(eps).
 constexpr double kNearBoundary = 1e-8;
 
-void Symmetrize(Matrix* m) { *m = (0.5 * (*m + m->transpose())).eval(); }
 
 void RequireSize(const Matrix& m, Index rows, Index cols, const char* name) {
   if (m.rows() != rows || m.cols() != cols)

@@ -11,6 +11,7 @@
 #include "covprop/core/cancel.hpp"
 #include "covprop/solvers/internal/riccati.hpp"
 #include "covprop/solvers/internal/symmetric_products.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop::internal {
 
@@ -20,7 +21,6 @@ namespace {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-void Symmetrize(Matrix* m) { *m = (0.5 * (*m + m->transpose())).eval(); }
 
 double Rcond(const Eigen::PartialPivLU<Matrix>& lu) {
   if (lu.rows() == 0) return 1.0;

@@ -14,6 +14,7 @@
 #include "covprop/solvers/internal/condition.hpp"
 #include "covprop/solvers/internal/riccati.hpp"
 #include "covprop/solvers/internal/schur.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop::internal {
 
@@ -21,7 +22,6 @@ using Eigen::Index;
 
 namespace {
 
-void Symmetrize(Matrix* m) { *m = (0.5 * (*m + m->transpose())).eval(); }
 
 // Exact line search of Benner and Byers for the continuous equation: for a Newton step N,
 // Res(P + t N) = (1 - t) Res(P) - t^2 V with V = N G N, so ||Res(P + t N)||_F^2 is the quartic

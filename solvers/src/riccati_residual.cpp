@@ -11,6 +11,7 @@
 #include "covprop/core/extended_precision.hpp"
 #include "covprop/core/internal/validation.hpp"
 #include "covprop/solvers/internal/riccati.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 namespace covprop {
 
@@ -19,7 +20,6 @@ using Eigen::Index;
 namespace {
 
 // exactly symmetric: (m + m^T)/2 rounds the same either way round.
-void Symmetrize(Matrix* m) { *m = (0.5 * (*m + m->transpose())).eval(); }
 
 // A matrix in double-double: value = hi + lo to about 106 bits.
 struct Dd {

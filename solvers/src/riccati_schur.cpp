@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "covprop/solvers/internal/riccati.hpp"
+#include "covprop/core/internal/symmetric.hpp"
 
 extern "C" {
 // LAPACK: ordered generalized real Schur form (QZ) of the pencil (A, B).
@@ -127,7 +128,7 @@ MethodResult SolveSchur(const RiccatiProblem& pr, Matrix* P) {
     result.warnings.push_back("schur: Z11 is ill-conditioned (rcond " + std::to_string(rcond) +
                               "); refinement corrects the result");
   *P = lu.solve(Z21.transpose()).transpose();
-  *P = (0.5 * (*P + P->transpose())).eval();
+  Symmetrize(P);
   if (!P->allFinite()) {
     result.status = Status::kNumericalFailure;
     result.message = "schur: the solution has non-finite entries";
