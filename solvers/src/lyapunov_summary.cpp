@@ -8,6 +8,7 @@
 #include <string>
 
 #include "covprop/solvers/internal/lyapunov_impl.hpp"
+#include "covprop/solvers/internal/outcome_report.hpp"
 
 namespace covprop {
 
@@ -32,15 +33,9 @@ using internal::lyapunov::Num;
 std::string LyapunovSummary::BriefReport() const {
   std::ostringstream s;
   s << "covprop lyap " << ToString(kind) << (generalized ? " (generalized)" : "") << ", n = " << n
-    << ", method " << ToString(method) << ": " << ToString(status);
-  if (status == Status::kSuccess) {
-    s << ", relative residual " << Num(relative_residual);
-    if (iterations > 0) s << ", " << iterations << " iterations";
-  } else if (!message.empty()) {
-    s << " (" << message << ")";
-  }
-  s << ", " << Num(seconds) << " s";
-  if (!warnings.empty()) s << ", " << warnings.size() << " warning(s)";
+    << ", method " << ToString(method);
+  internal::AppendOutcome(&s, status, message, relative_residual, iterations, seconds, warnings,
+                          [](double v) { return Num(v); });
   return s.str();
 }
 

@@ -18,6 +18,7 @@
 #include "covprop/solvers/internal/riccati.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/core/internal/symmetric.hpp"
+#include "covprop/solvers/internal/outcome_report.hpp"
 
 namespace covprop {
 
@@ -81,16 +82,9 @@ std::string ModeText(const RiccatiMode& m) {
 std::string RiccatiSummary::BriefReport() const {
   std::ostringstream s;
   s << "covprop riccati " << ToString(kind) << (generalized ? " (generalized)" : "")
-    << ", n = " << n << ", p = " << p << ", method " << ToString(method) << ": "
-    << ToString(status);
-  if (status == Status::kSuccess) {
-    s << ", relative residual " << Num(relative_residual);
-    if (iterations > 0) s << ", " << iterations << " iterations";
-  } else if (!message.empty()) {
-    s << " (" << message << ")";
-  }
-  s << ", " << Num(seconds) << " s";
-  if (!warnings.empty()) s << ", " << warnings.size() << " warning(s)";
+    << ", n = " << n << ", p = " << p << ", method " << ToString(method);
+  internal::AppendOutcome(&s, status, message, relative_residual, iterations, seconds, warnings,
+                          [](double v) { return Num(v); });
   return s.str();
 }
 
