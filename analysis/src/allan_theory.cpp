@@ -282,7 +282,9 @@ AllanTheorySummary TheoreticalAllanVariance(const LinearModel& model, const Matr
     const Eigen::Index k = it - model.output_names.begin();
     if (model.H.rows() <= k || model.H.cols() != model.num_states())
       throw InputError("Allan variance: H does not match the output names");
-    h = model.H.row(k).transpose();
+    // (A model of white noise alone has no states: H is 1 x 0, and Eigen's row() of an empty
+    // matrix offsets a null pointer.)
+    if (model.num_states() > 0) h = model.H.row(k).transpose();
     r = model.R.rows() > k ? model.R(k, k) : 0.0;
   } else if (const auto i = model.states.Find(output)) {
     h(*i) = 1.0;

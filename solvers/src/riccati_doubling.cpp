@@ -61,7 +61,8 @@ bool Cayley(const RiccatiProblem& pr, const Matrix& Hq, const Matrix& Lg, double
   const Eigen::PartialPivLU<Matrix> lu_a(Ag);
   *rcond = Rcond(lu_a);
   if (!(*rcond > 1e-10)) return false;
-  const Matrix V = lu_a.solve(Lg);  // Ag^{-1} Lg
+  // Ag^{-1} Lg (Eigen's triangular solve with no right-hand side touches element (0, 0)).
+  const Matrix V = Lg.cols() == 0 ? Matrix(n, 0) : Matrix(lu_a.solve(Lg));
   Matrix Kg = Ag.transpose();
   Kg.noalias() += (Hq * V) * Lg.transpose();
   const Eigen::PartialPivLU<Matrix> lu_k(Kg);
