@@ -4,7 +4,7 @@
 /// of the continuous Riccati equation (F, G Q_c G^T, H, R dt) and/or of the discrete one at the
 /// sample interval dt (Phi, Q_d by Van Loan, R), with the a-priori and a-posteriori sigma of
 /// every state, or the states that have no steady state. The aided counterpart of
-/// ModelSteadyState (covprop/analysis/steady_state.hpp); docs/riccati.md#model-level-filter-steady-state.
+/// ModelSteadyState (covprop/analysis/steady_state.hpp); `docs/riccati.md#model-level-filter-steady-state`.
 
 #include <string>
 #include <utility>
@@ -19,7 +19,7 @@
 namespace covprop {
 
 /// One scalar measurement z = sum_i c_i x_i + v of a model's states, as a model file's
-/// `measurements:` entry gives it (docs/conventions.md#measurements-in-model-files: `states:`,
+/// `measurements:` entry gives it (`docs/conventions.md#measurements-in-model-files`: `states:`,
 /// `sigma:`).
 struct FilterMeasurement {
   std::string name;

@@ -1,6 +1,6 @@
 #pragma once
 /// \file
-/// Measurements of a model file (`measurements:`, docs/model-files.md#measurements): what each
+/// Measurements of a model file (`measurements:`, `docs/model-files.md#measurements`): what each
 /// one measures (sparse rows of H), its noise covariance R and when it is taken. The analysis
 /// (covprop/analysis/covariance_analysis.hpp) applies them with the Joseph-form update.
 ///

@@ -2,7 +2,7 @@
 /// \file
 /// Large sparse continuous filter Riccati equations with low-rank data: RADI.
 ///
-/// The descriptor-form filter equation (docs/riccati.md#descriptor-form, S = 0)
+/// The descriptor-form filter equation (`docs/riccati.md#descriptor-form`, S = 0)
 /// \f[ A P E^T + E P A^T - E P C^T R^{-1} C P E^T + B B^T = 0, \qquad P \approx Z Z^T, \f]
 /// for few measurements (C: q x n) and Q = B B^T of low rank, solved by the RADI iteration
 /// (Benner, Bujanović, Kürschner & Saak 2018) in filter form with residual factor W:
@@ -86,7 +86,7 @@ struct LowRankRiccatiSummary {
   std::vector<std::complex<double>> shifts;
   /// Ritz values of (A, E) found by the shift computation.
   std::vector<std::complex<double>> ritz_values;
-  /// docs/conventions.md#riccati-equations for P = Z Z^T: ||residual||_F / (2 ||A P E^T||_F +
+  /// `docs/conventions.md#riccati-equations` for P = Z Z^T: ||residual||_F / (2 ||A P E^T||_F +
   /// ||E P C^T R^-1 C P E^T||_F + ||B B^T||_F), every norm in low-rank form.
   double relative_residual = std::numeric_limits<double>::quiet_NaN();
   /// ||residual||_F / ||B^T B||_F (the stopping measure, for the returned Z).
@@ -126,7 +126,7 @@ struct LowRankRiccatiResidual {
   double lyapunov_term = 0.0;  ///< ||A P E^T||_F
   double gain_term = 0.0;      ///< ||E P C^T R^-1 C P E^T||_F
   double q_term = 0.0;         ///< ||B B^T||_F
-  /// residual / (2 lyapunov_term + gain_term + q_term) (docs/conventions.md#riccati-equations).
+  /// residual / (2 lyapunov_term + gain_term + q_term) (`docs/conventions.md#riccati-equations`).
   double Relative() const;
 };
 /// InputError on mismatched sizes or an R that is not symmetric positive definite.

@@ -85,7 +85,7 @@ struct RiccatiSummary {
   int p = 0;            ///< measurements (rows of C)
   bool generalized = false;        ///< an E matrix was given
   bool cross_covariance = false;   ///< an S matrix was given
-  /// docs/conventions.md#riccati-equations; its numerator in double-double when the refinement
+  /// `docs/conventions.md#riccati-equations`; its numerator in double-double when the refinement
   /// computed one (extended_residual), else in double.
   double relative_residual = std::numeric_limits<double>::quiet_NaN();
   int iterations = 0;        ///< doubling or Newton iterations (0 for schur)
