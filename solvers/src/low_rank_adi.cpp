@@ -171,27 +171,19 @@ Status AdiSolver::FactorForNextShift(Loop* loop, std::unique_ptr<LrFactor>* loca
 }
 
 Status AdiSolver::GetFactor(Complex p, std::unique_ptr<LrFactor>* f, Complex* used) {
-  // A shift on an eigenvalue makes A + p E singular; a relative nudge moves it off.
-  Complex q = p;
+  // A shift on an eigenvalue of (A, E) makes A + p E singular: FactorShift moves it off.
   std::string msg;
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    const auto t0 = Clock::now();
-    const Status st = q.imag() == 0.0 ? sys_->Factor(1.0, q.real(), f, &msg)
-                                              : sys_->Factor(1.0, q, f, &msg);
-    s_.seconds_factorization += Since(t0);
-    ++s_.factorizations;
-    if (st == Status::kSuccess) {
-      *used = q;
-      if (attempt > 0)
-        s_.warnings.push_back("shift " + Num(p) + " made A + p E singular; used " + Num(q));
-      return Status::kSuccess;
-    }
-    if (st != Status::kSingular)
-      return Fail(Status::kNumericalFailure, "factorization of A + p E failed: " + msg);
-    q = p * (1.0 + 1e-6);
+  const auto t0 = Clock::now();
+  const Status st = sys_->FactorShift(p, f, used, &s_.factorizations, &msg);
+  s_.seconds_factorization += Since(t0);
+  if (st == Status::kSuccess) {
+    if (*used != p)
+      s_.warnings.push_back("shift " + Num(p) + " made A + p E singular; used " + Num(*used));
+    return Status::kSuccess;
   }
-  return Fail(Status::kSingular,
-              "A + p E is singular for the shift p = " + Num(p) +
+  if (st != Status::kSingular)
+    return Fail(Status::kNumericalFailure, "factorization of A + p E failed: " + msg);
+  return Fail(Status::kSingular, "A + p E is singular for the shift p = " + Num(p) +
                   " and a perturbed one (the shift hits an eigenvalue): " + msg);
 }
 

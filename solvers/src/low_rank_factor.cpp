@@ -311,6 +311,25 @@ Status LrShiftedSystem::Factor(double alpha, double beta,
   return Status::kSuccess;
 }
 
+Status LrShiftedSystem::FactorShift(std::complex<double> p, std::unique_ptr<LrFactor>* factor,
+                                    std::complex<double>* used, int* factorizations,
+                                    std::string* message) {
+  std::complex<double> q = p;
+  Status st = Status::kSingular;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    st = q.imag() == 0.0 ? Factor(1.0, q.real(), factor, message)
+                         : Factor(1.0, q, factor, message);
+    ++*factorizations;
+    if (st == Status::kSuccess) {
+      *used = q;
+      return st;
+    }
+    if (st != Status::kSingular) return st;
+    q = p * (1.0 + 1e-6);
+  }
+  return st;
+}
+
 Status LrShiftedSystem::Factor(double alpha, std::complex<double> beta,
                                        std::unique_ptr<LrFactor>* factor, std::string* message,
                                        double rcond_floor) {

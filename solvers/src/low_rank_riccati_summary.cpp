@@ -9,6 +9,7 @@
 
 #include "covprop/solvers/internal/lr_adi_solver.hpp"  // Num
 #include "covprop/solvers/low_rank_riccati.hpp"
+#include "covprop/solvers/internal/outcome_report.hpp"
 
 namespace covprop {
 
@@ -53,16 +54,7 @@ std::string LowRankRiccatiSummary::FullReport() const {
     << ", numeric factorizations " << factorizations << "\n";
   s << "  residual: relative " << Num(relative_residual) << ", ||R||/||B'B|| "
     << Num(rhs_relative_residual) << (exact_residual ? " (exact)" : " (RADI value)") << "\n";
-  s << "  shifts (" << shifts.size() << "):";
-  for (size_t k = 0; k < shifts.size() && k < 24; ++k) s << " " << Num(shifts[k]);
-  if (shifts.size() > 24) s << " ...";
-  s << "\n  residual history:";
-  for (double r : residual_history) s << " " << Num(r);
-  s << "\n  seconds: shifts " << Num(seconds_shifts) << ", iteration " << Num(seconds_iteration)
-    << " (factorizations " << Num(seconds_factorization) << "), compression "
-    << Num(seconds_compression) << ", residual " << Num(seconds_residual) << ", total "
-    << Num(seconds) << "\n";
-  for (const std::string& w : warnings) s << "  warning: " << w << "\n";
+  internal::AppendLowRankDetails(&s, *this, [](const auto& v) { return Num(v); });
   return s.str();
 }
 

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "covprop/solvers/internal/lr_adi_solver.hpp"
+#include "covprop/solvers/internal/outcome_report.hpp"
 
 namespace covprop {
 
@@ -49,16 +50,7 @@ std::string LowRankSummary::FullReport() const {
     << ", numeric factorizations " << factorizations << "\n";
   s << "  residual: contract " << Num(relative_residual) << ", ||R||/||B'B|| "
     << Num(rhs_relative_residual) << (exact_residual ? " (exact)" : " (ADI estimate)") << "\n";
-  s << "  shifts (" << shifts.size() << "):";
-  for (size_t k = 0; k < shifts.size() && k < 24; ++k) s << " " << Num(shifts[k]);
-  if (shifts.size() > 24) s << " ...";
-  s << "\n  residual history:";
-  for (size_t k = 0; k < residual_history.size(); ++k) s << " " << Num(residual_history[k]);
-  s << "\n  seconds: shifts " << Num(seconds_shifts) << ", iteration " << Num(seconds_iteration)
-    << " (factorizations " << Num(seconds_factorization) << "), compression "
-    << Num(seconds_compression) << ", residual " << Num(seconds_residual) << ", total "
-    << Num(seconds) << "\n";
-  for (const std::string& w : warnings) s << "  warning: " << w << "\n";
+  internal::AppendLowRankDetails(&s, *this, [](const auto& v) { return Num(v); });
   return s.str();
 }
 

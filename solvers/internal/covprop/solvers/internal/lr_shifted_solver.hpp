@@ -50,6 +50,14 @@ class LrShiftedSystem {
                         std::unique_ptr<LrFactor>* factor, std::string* message,
                         double rcond_floor = 1e-14);
 
+  /// Factorizes A + p E for an ADI/RADI shift p (the real form when Im p = 0). A shift on an
+  /// eigenvalue of (A, E) makes it singular; then p is moved once by a relative 1e-6 and
+  /// factored again. `*used` is the shift factored (p or the moved one); `*factorizations` is
+  /// increased by the numeric factorizations made. kSingular when both are singular (message:
+  /// the second failure), any other failure as Factor().
+  Status FactorShift(std::complex<double> p, std::unique_ptr<LrFactor>* factor,
+                     std::complex<double>* used, int* factorizations, std::string* message);
+
   /// "cholmod", "umfpack" or "cholmod+umfpack": what the factorizations so far used.
   std::string Used() const;
 

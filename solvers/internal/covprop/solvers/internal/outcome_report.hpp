@@ -30,4 +30,21 @@ void AppendOutcome(std::ostringstream* s, Status status, const std::string& mess
   if (!warnings.empty()) *s << ", " << warnings.size() << " warning(s)";
 }
 
+/// The tail of a low-rank solve's FullReport() (LowRankSummary, LowRankRiccatiSummary: the
+/// same field names): the shifts (at most 24), the residual history, the timings and the
+/// warnings. `num` formats a double and a std::complex<double>.
+template <class LowRankSolveSummary, class Format>
+void AppendLowRankDetails(std::ostringstream* s, const LowRankSolveSummary& x, Format num) {
+  *s << "  shifts (" << x.shifts.size() << "):";
+  for (size_t k = 0; k < x.shifts.size() && k < 24; ++k) *s << " " << num(x.shifts[k]);
+  if (x.shifts.size() > 24) *s << " ...";
+  *s << "\n  residual history:";
+  for (double r : x.residual_history) *s << " " << num(r);
+  *s << "\n  seconds: shifts " << num(x.seconds_shifts) << ", iteration "
+     << num(x.seconds_iteration) << " (factorizations " << num(x.seconds_factorization)
+     << "), compression " << num(x.seconds_compression) << ", residual "
+     << num(x.seconds_residual) << ", total " << num(x.seconds) << "\n";
+  for (const std::string& w : x.warnings) *s << "  warning: " << w << "\n";
+}
+
 }  // namespace covprop::internal
