@@ -31,6 +31,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   set(_covprop_pch_default ON)
 endif()
 option(COVPROP_PRECOMPILED_HEADERS "Precompile the heavy third-party headers" ${_covprop_pch_default})
+# Unity build of the library layers and the tool: each layer's sources are compiled in batches of
+# COVPROP_UNITY_BATCH_SIZE files, so the Eigen templates they share are instantiated and optimized
+# once per batch instead of once per file (a cold build of the library and the tool takes about
+# 0.6x the compiler time; docs/reliability.md). Names in a source's anonymous namespace must then
+# be unique within its batch: the few sources whose helpers clash are compiled alone
+# (UNITY_ALONE, cmake/CovpropLayers.cmake). Tests and benchmarks are one file each.
+option(COVPROP_UNITY_BUILD "Compile the library layers and the tool in unity batches" ON)
+set(COVPROP_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per unity batch (COVPROP_UNITY_BUILD)")
 set(COVPROP_SANITIZE "" CACHE STRING
     "Sanitizers for every target, e.g. address,undefined (empty: none)")
 if(COVPROP_SANITIZE)

@@ -47,12 +47,6 @@ double ParseStep(const std::string& text) {
   return v;
 }
 
-std::string JoinNames(const std::vector<std::string>& names) {
-  std::string out;
-  for (size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
-  return out;
-}
-
 std::string SummaryJson(const DiscretizationSummary& r, const DiscretizeArgs& args, int n,
                         double dt) {
   JsonObject json;

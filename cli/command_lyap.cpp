@@ -19,12 +19,6 @@
 namespace covprop::cli {
 namespace {
 
-std::string JoinNames(const std::vector<std::string>& names) {
-  std::string out;
-  for (size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
-  return out;
-}
-
 int RunLyap(const LyapArgs& args) {
   // Option values first: nothing is read before the command line is known to be consistent.
   EquationKind kind;

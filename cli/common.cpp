@@ -168,4 +168,10 @@ std::string FormatComplex(double re, double im, int digits) {
   return buf;
 }
 
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
+  return out;
+}
+
 }  // namespace covprop::cli

@@ -83,6 +83,9 @@ std::string NonEmptyFileName(const std::string& value);
 /// "r x c", for messages.
 std::string SizeText(const Matrix& m);
 
+/// "a, b, c": the accepted values of an option, for its error message.
+std::string JoinNames(const std::vector<std::string>& names);
+
 /// Fails with bad input unless the directory that `path` would be written into exists, so a long
 /// solve is not wasted on an output path that cannot work. Never creates anything.
 void CheckOutputPath(const std::string& path, const std::string& option_name);

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "covprop/core/types.hpp"
+#include "test_paths.hpp"
 
 namespace covprop::test {
 

@@ -4,6 +4,7 @@
 
 #include "covprop/analysis/monte_carlo.hpp"
 #include "covprop/core/linear_model.hpp"
+#include "test_paths.hpp"
 
 namespace covprop {
 

@@ -21,6 +21,7 @@
 
 #include "covprop/core/error.hpp"
 #include "covprop/core/matrix_market.hpp"
+#include "test_paths.hpp"
 
 namespace covprop {
 namespace {

@@ -16,6 +16,7 @@
 #include "covprop/models/shaping_filters.hpp"
 #include "covprop/solvers/block_triangular.hpp"
 #include "covprop/solvers/lyapunov.hpp"
+#include "test_paths.hpp"
 
 namespace covprop {
 namespace {

@@ -14,6 +14,7 @@
 #include "covprop/analysis/steady_state.hpp"
 #include "covprop/core/error.hpp"
 #include "covprop/models/model_file.hpp"
+#include "test_paths.hpp"
 
 namespace covprop {
 namespace {

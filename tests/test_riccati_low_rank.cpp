@@ -22,6 +22,7 @@
 #include "covprop/core/matrix_market.hpp"
 #include "covprop/solvers/low_rank_riccati.hpp"
 #include "covprop/solvers/riccati.hpp"
+#include "test_paths.hpp"
 
 namespace covprop {
 namespace {

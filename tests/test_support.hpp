@@ -9,6 +9,7 @@
 #include <random>
 
 #include "covprop/core/types.hpp"
+#include "test_paths.hpp"
 
 namespace covprop::test {
 

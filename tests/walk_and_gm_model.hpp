@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include "test_paths.hpp"
+
 namespace covprop::test {
 
 inline constexpr const char* kWalkAndGmModel = R"(name: walk_and_gm

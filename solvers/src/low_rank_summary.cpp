@@ -13,12 +13,6 @@ namespace covprop {
 
 namespace internal::lr {
 
-std::string Num(double x) {
-  std::ostringstream s;
-  s.precision(3);
-  s << x;
-  return s.str();
-}
 std::string Num(Complex z) {
   std::ostringstream s;
   s.precision(4);

@@ -14,12 +14,6 @@ namespace covprop {
 
 namespace internal::lyapunov {
 
-std::string Num(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
 std::string ComplexString(std::complex<double> z) {
   if (z.imag() == 0.0) return Num(z.real(), 6);
   return Num(z.real(), 6) + (z.imag() < 0 ? "-" : "+") + Num(std::abs(z.imag()), 6) + "i";

@@ -14,6 +14,7 @@
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/internal/lr_chunked_factor.hpp"
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
+#include "covprop/solvers/internal/number_text.hpp"
 #include "covprop/solvers/low_rank.hpp"
 #include "covprop/solvers/lyapunov.hpp"
 
@@ -26,8 +27,9 @@ inline double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// Numbers in messages and reports (3 and 4 significant digits).
-std::string Num(double x);
+/// Numbers in messages and reports: reals with 3 significant digits (number_text.hpp), complex
+/// numbers with 4.
+using internal::Num;
 std::string Num(Complex z);
 
 /// The denominator of the contract relative residual (docs/conventions.md) from the norms of

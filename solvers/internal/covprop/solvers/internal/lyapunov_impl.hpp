@@ -14,6 +14,7 @@
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/block_triangular.hpp"
 #include "covprop/solvers/internal/bartels_stewart.hpp"
+#include "covprop/solvers/internal/number_text.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/lyapunov.hpp"
 
@@ -26,8 +27,7 @@ double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, con
                         const Matrix* E, Matrix* work);
 
 namespace lyapunov {
-/// A number in messages and reports: printf %.<digits>g.
-std::string Num(double v, int digits = 3);
+using internal::Num;  // number_text.hpp
 /// An eigenvalue in messages: "re" or "re+imi" (6 significant digits).
 std::string ComplexString(std::complex<double> z);
 }  // namespace lyapunov
