@@ -177,6 +177,9 @@ std::string AnalyzeJson(const LoadedModel& model, const CovarianceAnalysisSummar
   std::vector<std::string> consider;
   for (const Index i : s.consider_states) consider.push_back(s.state_names[static_cast<size_t>(i)]);
   json.Add("consider_states", consider);
+  std::vector<std::string> sources;  // the budget's, meas:<name> for each measurement's noise
+  for (const BudgetSource& b : s.budget_sources) sources.push_back(b.name);
+  json.Add("budget_sources", sources);
   return json.Str();
 }
 

@@ -70,8 +70,10 @@ TEST(AidedAnalysis, RandomConstantFollowsTheClosedForm) {
         << rec.time;
   }
   EXPECT_EQ(k, 10);
-  EXPECT_TRUE(s.budget_records.empty());  // no budget with updates (a warning says so)
-  ASSERT_FALSE(s.warnings.empty());
+  // The budget runs through the updates (tests/test_aided_budget.cpp): P0 and the fixes' noise.
+  ASSERT_EQ(s.budget_sources.size(), 2u);
+  EXPECT_EQ(s.budget_sources[1].name, "meas:z");
+  EXPECT_TRUE(s.warnings.empty());
 }
 
 TEST(AidedAnalysis, StartStopAndAnUpdateAtTimeZero) {

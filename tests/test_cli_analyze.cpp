@@ -225,8 +225,17 @@ TEST_F(CliAnalyzeTest, UpdatesMarkPredictedAndUpdatedRows) {
                            "--budget", PathOf("b.csv")});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(Contains(r.out, "measurement fix: 8 updates, 2 skipped in outages")) << r.out;
-  EXPECT_FALSE(Exists(PathOf("b.csv")));  // no budget with updates (a warning says so)
-  EXPECT_TRUE(Contains(r.err, "error budget: not computed")) << r.err;
+  // The budget lists the fixes' noise as a source; at each epoch the parts sum to sigma^2.
+  const auto budget = Csv(ReadText(PathOf("b.csv")));
+  double sum = 0, sigma = 0, fix_share = -1;
+  for (size_t k = 1; k < budget.size(); ++k)
+    if (budget[k][0] == "10" && budget[k][1] == "walk.x") {
+      sigma = std::stod(budget[k][3]);
+      sum += std::stod(budget[k][5]);
+      if (budget[k][4] == "meas:fix") fix_share = std::stod(budget[k][6]);
+    }
+  EXPECT_NEAR(sum, sigma * sigma, 1e-8 * sum);
+  EXPECT_GT(fix_share, 1.0);  // percent of walk.x's variance owed to the fixes' noise
   const auto rows = Csv(ReadText(PathOf("s.csv")));
   EXPECT_EQ(rows[0], (std::vector<std::string>{"time", "update", "walk.x", "gm.y"}));
   ASSERT_EQ(rows.size(), 1u + 11u + 8u);  // header, t = 0..10, a predicted row per update

@@ -220,13 +220,24 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
   if (!prepare()) return s;
 
   // The budget: continuous models step exactly over each constant-F run.
+  // With updates, one more source per measurement (its noise, K R K^T at its updates); every
+  // part goes through the gains of this run (docs/analysis.md#error-budget-with-updates).
   std::unique_ptr<ErrorBudget> budget;
-  if (o.error_budget && !in.discrete && epochs.empty())
-    budget = std::make_unique<ErrorBudget>(model, P);
-  if (o.error_budget && !in.discrete && !epochs.empty())
-    s.warnings.push_back(
-        "error budget: not computed with measurement updates (apply_updates = false gives the "
-        "unaided budget)");
+  std::vector<size_t> noise_part(epochs.size());  // the part of each measurement
+  if (o.error_budget && !in.discrete) {
+    std::vector<BudgetSource> sources = DefaultBudgetSources(model, P);
+    for (size_t i = 0; i < epochs.size(); ++i)
+      sources.push_back({BudgetSource::Kind::kMeasurement, "meas:" + epochs[i].spec->name,
+                         {static_cast<Index>(i)}});
+    budget = std::make_unique<ErrorBudget>(model, P, std::move(sources));
+    for (size_t j = 0; j < budget->sources().size(); ++j)
+      if (budget->sources()[j].kind == BudgetSource::Kind::kMeasurement)
+        noise_part[static_cast<size_t>(budget->sources()[j].indices[0])] = j;
+  }
+  std::unique_ptr<analysis_internal::BudgetGainUpdater> budget_gains;
+  if (budget && !epochs.empty())
+    budget_gains = std::make_unique<analysis_internal::BudgetGainUpdater>(
+        &budget->mutable_parts(), o.num_threads);
   if (budget) {
     s.budget_sources = budget->sources();
     s.budget_records.push_back({0.0, budget->Variances()});
@@ -277,16 +288,23 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
             s.records.push_back({t, P.diagonal().cwiseMax(0.0).cwiseSqrt(),
                                  CovarianceRecordKind::kPredicted});
           }
+          if (!updated && !flush_budget()) return false;  // the parts to this epoch first
           updated = true;
-          bool ok = true;
-          if (e.full && !s.consider_states.empty()) {
+          Matrix K;  // a full R's gain, for the budget
+          bool ok = !(e.full && budget_gains) ||
+                    analysis_internal::FullGain(P, e.H, m.R, s.consider_states, &K);
+          if (ok && e.full && !s.consider_states.empty()) {
             ok = analysis_internal::ConsiderJosephUpdate(&P, e.H, m.R, s.consider_states);
-          } else if (e.full) {
+          } else if (ok && e.full) {
             ok = e.full->Update(&P, e.H, m.R).status == Status::kSuccess;
-          } else {
-            for (Index r = 0; r < m.size() && ok; ++r)
-              ok = scalar.Update(&P, m.rows[static_cast<size_t>(r)], m.R(r, r));
+          } else if (ok) {
+            for (Index r = 0; r < m.size() && ok; ++r) {
+              const MeasurementRow& row = m.rows[static_cast<size_t>(r)];
+              ok = scalar.Update(&P, row, m.R(r, r));
+              if (ok && budget_gains) budget_gains->Scalar(scalar.gain(), row, m.R(r, r), noise_part[i]);
+            }
           }
+          if (ok && e.full && budget_gains) budget_gains->Full(K, e.H, m.R, noise_part[i]);
           if (!ok) {
             s.status = Status::kNotPositiveDefinite;
             s.message = "measurement '" + m.name + "' at t = " + Fmt(t) +

@@ -25,6 +25,8 @@ class ScalarJosephUpdater {
   bool Update(Matrix* P, const MeasurementRow& h, double r);
   /// s = h P h^T + r of the last call.
   double innovation_variance() const { return s_; }
+  /// The gain k of the last successful call (consider entries zero), n entries.
+  const Vector& gain() const { return k_; }
 
  private:
   Vector u_, k_;
@@ -38,5 +40,31 @@ class ScalarJosephUpdater {
 /// False when S has no Cholesky factor (P unchanged) or the result is not finite.
 bool ConsiderJosephUpdate(Matrix* P, const Matrix& H, const Matrix& R,
                           const std::vector<Eigen::Index>& consider);
+
+/// The gain of a full-R update with consider states zeroed: K = P H^T (H P H^T + R)^{-1}.
+/// False when S has no Cholesky factor.
+bool FullGain(const Matrix& P, const Matrix& H, const Matrix& R,
+              const std::vector<Eigen::Index>& consider, Matrix* K);
+
+/// The error budget's parts through the gains of the run (docs/analysis.md#error-budget-with-
+/// updates): each part P_j <- (I - K H) P_j (I - K H)^T, and the part of the measurement itself
+/// gets K R K^T added, so the parts keep summing to the total. The parts run in parallel
+/// (TBB; each part's arithmetic is fixed, so the result does not depend on the threads).
+class BudgetGainUpdater {
+ public:
+  /// `parts` stays owned by the caller (ErrorBudget::mutable_parts()).
+  BudgetGainUpdater(std::vector<Matrix>* parts, int num_threads)
+      : parts_(parts), num_threads_(num_threads) {}
+  /// One scalar row h with gain k (n) and noise variance r, added to part `noise_part`.
+  void Scalar(const Vector& k, const MeasurementRow& h, double r, size_t noise_part);
+  /// A full-R measurement (dense H, m x n) with gain K (n x m).
+  void Full(const Matrix& K, const Matrix& H, const Matrix& R, size_t noise_part);
+
+ private:
+  template <typename Body>
+  void ForEachPart(const Body& body);
+  std::vector<Matrix>* parts_;
+  int num_threads_;
+};
 
 }  // namespace covprop::analysis_internal

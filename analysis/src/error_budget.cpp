@@ -82,6 +82,12 @@ ErrorBudget::ErrorBudget(const LinearModel& model, const Matrix& P0,
       throw InputError("source '" + s.name + "': correlation parts are added "
                                   "automatically, do not list them");
     if (s.indices.empty()) throw InputError("source '" + s.name + "' is empty");
+    if (s.kind == BudgetSource::Kind::kMeasurement) {  // zero until the caller's updates
+      if (s.indices.size() != 1 || s.indices[0] < 0)
+        throw InputError("source '" + s.name + "': a measurement source has one index >= 0");
+      parts_.push_back(Matrix::Zero(n, n));
+      continue;
+    }
     const bool initial = s.kind == BudgetSource::Kind::kInitial;
     const Index limit = initial ? n : m;
     auto& used = initial ? state_used : noise_used;

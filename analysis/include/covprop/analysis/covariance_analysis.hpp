@@ -9,7 +9,8 @@
 /// entries of the ins block are rewritten at each trajectory epoch (zero-order hold at the start
 /// of each dt step) and re-discretized. The error budget (covprop/analysis/error_budget.hpp)
 /// advances by exact Van Loan steps over each run of constant F between budget epochs, and its
-/// sum is checked against the propagated P. When the model file has measurements
+/// sum is checked against the propagated P (with updates, every part goes through the same
+/// gains and each measurement's noise is one more part). When the model file has measurements
 /// (LoadedModel::measurements) and `apply_updates` is on, each is applied at its epochs by the
 /// Joseph-form update (sequential sparse scalar updates for a diagonal R, JosephUpdater for a
 /// full R), and the predicted and the updated covariance are both recorded at those epochs.
@@ -62,7 +63,8 @@ struct CovarianceAnalysisOptions {
   /// Apply the model file's measurements (LoadedModel::measurements) at their epochs, which must
   /// lie on the dt grid (start and period whole numbers of dt steps; else InputError). False:
   /// the unaided analysis, bitwise as for a model without measurements. With updates applied
-  /// the error budget is not computed (a warning says so).
+  /// the error budget runs through the gains of the run, with one more source per measurement
+  /// (`meas:<name>`, its noise K R K^T; docs/analysis.md#error-budget-with-updates).
   bool apply_updates = true;
   /// Consider states (Schmidt-Kalman): state names, or block names for all of a block's
   /// states, that the updates carry but do not estimate (their gain rows are zero). Empty: every
@@ -152,7 +154,9 @@ struct CovarianceAnalysisSummary {
   /// The consider states (indices, increasing) resolved from the options.
   std::vector<Eigen::Index> consider_states;
   Matrix P;  ///< the covariance after steps_done steps
-  /// The budget: its sources and the table at t = 0, every budget_stride steps and at the end.
+  /// The budget: its sources (with updates, a kMeasurement source per measurement of the model,
+  /// after the P0 and noise sources) and the table at t = 0, every budget_stride steps and at
+  /// the end (after that step's updates).
   /// Empty when it was not computed (error_budget off, or a discrete model).
   std::vector<BudgetSource> budget_sources;
   std::vector<ErrorBudgetRecord> budget_records;

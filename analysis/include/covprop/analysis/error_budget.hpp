@@ -29,6 +29,9 @@ struct BudgetSource {
     kNoise,               ///< a group of noises (noises = columns of G)
     kInitialCorrelation,  ///< P0 minus its diagonal blocks (only when non-zero)
     kNoiseCorrelation,    ///< W minus the per-group parts (only when non-zero)
+    /// the noise of one measurement (indices = {its index}): starts at zero; the caller adds
+    /// K R K^T at its updates through mutable_parts() (AnalyzeCovariance)
+    kMeasurement,
   };
   Kind kind = Kind::kNoise;
   std::string name;                   ///< e.g. "P0:gyro", "noise:gyro.arw"
@@ -67,6 +70,9 @@ class ErrorBudget {
   const std::vector<BudgetSource>& sources() const { return sources_; }
   /// The n x n covariance of each part, in sources() order.
   const std::vector<Matrix>& parts() const { return parts_; }
+  /// The parts for a caller that applies a fixed-gain update to each of them (the Joseph form
+  /// (I - K H) P (I - K H)^T is linear in P; docs/analysis.md#error-budget-with-updates).
+  std::vector<Matrix>& mutable_parts() { return parts_; }
   /// Sum of the parts: the total covariance.
   Matrix Total() const;
   /// n x sources(): column s is the diagonal of part s (variance contributions).
