@@ -1,7 +1,9 @@
 /// \file
-/// `covprop steady MODEL.yaml [--json] [-o P.mtx] [--top K]`: the steady-state covariance of a
-/// YAML model, F P + P F' + G Qc G' = 0 (discrete models: P = F P F' + G Qd G'): sigma per
-/// state and the strongest correlations. Where some modes have no steady state (random walks,
+/// `covprop steady MODEL.yaml [--json] [-o P.mtx] [--top K] [--no-updates]`: the steady-state
+/// covariance of a YAML model, F P + P F' + G Qc G' = 0 (discrete models: P = F P F' + G Qd G'):
+/// sigma per state and the strongest correlations. A model with measurements gives instead the
+/// steady filter covariance at their common period (covprop::FilterSteadyState, discrete
+/// Riccati): the predicted and the updated sigma per state; --no-updates ignores them. Where some modes have no steady state (random walks,
 /// ramps, random constants, Schuler and vertical-channel modes) it exits 3 naming those STATES,
 /// and prints the steady part that still exists. The computation is one library call,
 /// covprop::ModelSteadyState (covprop/analysis/steady_state.hpp); this file prints it.
@@ -18,6 +20,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
+#include "covprop/analysis/filter_steady_state.hpp"
 #include "covprop/analysis/steady_state.hpp"
 #include "covprop/models/model_file.hpp"
 
@@ -29,6 +32,7 @@ struct SteadyArgs {
   std::string out;
   int top = 5;
   bool json = false;
+  bool no_updates = false;
 };
 
 std::string Fmt(double x, int digits = 6) {
@@ -37,10 +41,99 @@ std::string Fmt(double x, int digits = 6) {
   return buf;
 }
 
+// The model's measurements every common period: the discrete filter's steady state, the
+// predicted (just before an update) and the updated sigma per state.
+int RunFilterSteady(const SteadyArgs& args, const LoadedModel& m) {
+  const PeriodicMeasurements pm =
+      CallRejectingBadInput([&] { return PeriodicModelMeasurements(m); });
+  FilterSteadyStateOptions options;
+  options.dt = pm.period;
+  options.continuous = false;
+  const FilterSteadyStateSummary s =
+      CallRejectingBadInput([&] { return FilterSteadyState(m, pm.set, options); });
+  const FilterSteadyStateResult& d = s.discrete;
+  if (s.status != Status::kSuccess && s.status != Status::kNoUniqueSolution) {
+    PrintError("steady-state filter failed: " + s.message);
+    return kExitFailure;
+  }
+  const Eigen::Index n = m.num_states();
+  const auto& names = s.state_names;
+  std::vector<std::string> unsteady_names;
+  for (int i : d.unsteady_states) unsteady_names.push_back(names[static_cast<size_t>(i)]);
+  std::vector<std::string> warnings = pm.warnings;
+  warnings.insert(warnings.end(), s.warnings.begin(), s.warnings.end());
+  if (!args.out.empty() && !d.steady_states.empty()) WriteMatrixOrStdout(args.out, d.P_prior);
+  PrintWarnings(warnings);
+  const std::string method = ToString(d.riccati.method);
+  if (args.json) {
+    std::string states = "[";
+    for (size_t k = 0; k < d.steady_states.size(); ++k) {
+      const size_t i = static_cast<size_t>(d.steady_states[k]);
+      const Eigen::Index kk = static_cast<Eigen::Index>(k);
+      states += std::string(k ? ", " : "") + "{\"name\": \"" + JsonEscape(names[i]) +
+                "\", \"sigma_predicted\": " + JsonObject::Number(d.sigma_prior(kk)) +
+                ", \"sigma_updated\": " + JsonObject::Number(d.sigma_posterior(kk)) +
+                ", \"units\": \"" + JsonEscape(m.state_units[i]) + "\"}";
+    }
+    JsonObject json;
+    json.Add("command", "steady")
+        .Add("model", m.name)
+        .Add("n", static_cast<long long>(n))
+        .Add("kind", "filter")
+        .Add("method", method)
+        .Add("complete", d.unsteady_states.empty())
+        .Add("relative_residual", d.riccati.relative_residual)
+        .Add("seconds", s.seconds)
+        .Add("iterations", d.riccati.iterations)
+        .Add("period", pm.period)
+        .Add("measurements", pm.measurement_names)
+        .Add("num_steady", static_cast<long long>(d.steady_states.size()))
+        .AddRaw("states", states + "]")
+        .Add("unsteady_states", unsteady_names)
+        .Add("output", args.out)
+        .Add("warnings", warnings);
+    std::cout << json.Str();
+  } else {
+    std::cout << "model " << m.name << ": " << n << " states, " << pm.set.H.rows()
+              << " measurement rows every " << Fmt(pm.period) << " s\n";
+    if (!d.unsteady_states.empty())
+      std::cout << "no steady state for " << d.unsteady_states.size() << " of " << n
+                << " states (unobservable and not stable):\n";
+    for (const std::string& name : unsteady_names) std::cout << "  " << name << "\n";
+    if (!d.steady_states.empty()) {
+      std::cout << "steady filter covariance" << (d.unsteady_states.empty() ? "" : " of the rest")
+                << " (" << d.steady_states.size() << " states, discrete Riccati at the period, "
+                << method << ", relative residual " << Fmt(d.riccati.relative_residual, 3)
+                << "):\n";
+      size_t width = 5;
+      for (int i : d.steady_states) width = std::max(width, names[static_cast<size_t>(i)].size());
+      char line[512];
+      std::snprintf(line, sizeof line, "  %-*s  %15s  %15s  %s\n", static_cast<int>(width),
+                    "state", "sigma predicted", "sigma updated", "units");
+      std::cout << line;
+      for (size_t k = 0; k < d.steady_states.size(); ++k) {
+        const size_t i = static_cast<size_t>(d.steady_states[k]);
+        const Eigen::Index kk = static_cast<Eigen::Index>(k);
+        std::snprintf(line, sizeof line, "  %-*s  %15.6g  %15.6g  %s\n", static_cast<int>(width),
+                      names[i].c_str(), d.sigma_prior(kk), d.sigma_posterior(kk),
+                      m.state_units[i].c_str());
+        std::cout << line;
+      }
+    }
+    std::cout << std::flush;
+  }
+  if (!d.unsteady_states.empty()) {
+    PrintError(s.message);
+    return kExitNoUniqueSolution;
+  }
+  return kExitSolved;
+}
+
 int RunSteady(const SteadyArgs& args) {
   if (args.top < 0) FailBadInput("--top: must be >= 0");
   if (!args.out.empty()) CheckOutputPath(args.out, "-o");
   const LoadedModel m = LoadModelFile(args.path);
+  if (!m.measurements.empty() && !args.no_updates) return RunFilterSteady(args, m);
   const LinearModel& L = m.model;
   const Eigen::Index n = L.num_states();
   ModelSteadyStateOptions options;
@@ -159,6 +252,8 @@ CommandAction SetupSteady(CLI::App* command) {
       ->check(NonEmptyFileName);
   command->add_option("--top", args->top, "how many of the strongest correlations to print [5]");
   command->add_flag("--json", args->json, "print one JSON object instead of the text");
+  command->add_flag("--no-updates", args->no_updates,
+                    "ignore the model's measurements (the unaided steady state)");
   command->footer("Exit status: 0 every state has a steady state, 3 some states have none "
                   "(named on stderr; the stable part is still printed), 2 bad input, 1 failure.");
   return [args]() { return RunSteady(*args); };

@@ -43,6 +43,26 @@ struct MeasurementSet {
 MeasurementSet MakeMeasurementSet(const LinearModel& model,
                                   const std::vector<FilterMeasurement>& measurements);
 
+/// A model file's measurements (LoadedModel::measurements) as one set taken together every
+/// `period` (docs/analysis.md#steady-state-with-measurements): the discrete filter at that
+/// sample interval is their steady state.
+struct PeriodicMeasurements {
+  /// Every row of every measurement in file order (a measurement of m > 1 rows gives the rows
+  /// NAME.1 ... NAME.m), R block diagonal (each measurement's own R).
+  MeasurementSet set;
+  std::vector<std::string> measurement_names;  ///< the model file's, in file order
+  double period = 0.0;                         ///< the common period [s]
+  /// What the steady state leaves out: a start other than 0 or the period, a finite stop,
+  /// outages (one line each).
+  std::vector<std::string> warnings;
+};
+
+/// The measurements of `model` taken every common period. Throws covprop::InputError when the
+/// model has no measurements, when their periods differ (to 1e-9 relative; a steady state of
+/// several periods is periodic, not one Riccati equation), or, for a `time: discrete` model,
+/// when the period is not its `dt:`.
+PeriodicMeasurements PeriodicModelMeasurements(const LoadedModel& model);
+
 /// Options of FilterSteadyState(); defaults solve both equations.
 struct FilterSteadyStateOptions {
   /// Sample interval of the measurements [s]; 0 = the model file's `dt:`. Must be finite and
