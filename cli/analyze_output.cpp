@@ -29,15 +29,23 @@ std::string SigmaCsv(const CovarianceAnalysisSummary& s) {
   const bool aided = !s.updates.empty();
   std::ostringstream out;
   out << (aided ? "time,update" : "time");
+  // With a design: the true sigmas, then the filter-believed ones as believed:<name>.
+  const bool design = !s.believed_records.empty();
   for (const std::string& name : s.state_names) out << "," << name;
+  if (design)
+    for (const std::string& name : s.state_names) out << ",believed:" << name;
   out << "\n";
-  for (const CovarianceRecord& r : s.records) {
+  for (size_t k = 0; k < s.records.size(); ++k) {
+    const CovarianceRecord& r = s.records[k];
     out << FormatDouble17(r.time);
     if (aided)
       out << (r.kind == CovarianceRecordKind::kPredicted ? ",1"
               : r.kind == CovarianceRecordKind::kUpdated ? ",2"
                                                          : ",0");
     for (Index i = 0; i < r.sigma.size(); ++i) out << "," << Fmt(r.sigma(i), "%.10g");
+    if (design)
+      for (Index i = 0; i < r.sigma.size(); ++i)
+        out << "," << Fmt(s.believed_records[k].sigma(i), "%.10g");
     out << "\n";
   }
   return out.str();
@@ -80,6 +88,17 @@ void PrintAnalysisTables(const std::string& model_name, const CovarianceAnalysis
     std::printf("%-24s %-6s", s.state_names[k].c_str(), s.state_units[k].c_str());
     for (size_t r : rows) std::printf(" %12.5g", records[r].sigma(i));
     std::printf("\n");
+  }
+  if (!s.believed_records.empty()) {
+    std::printf("%-24s %-6s", "believed by the design", "unit");
+    for (size_t r : rows) std::printf(" %12s", ("t=" + Fmt(records[r].time)).c_str());
+    std::printf("\n");
+    for (Index i : s.navigation_states) {
+      const size_t k = static_cast<size_t>(i);
+      std::printf("%-24s %-6s", s.state_names[k].c_str(), s.state_units[k].c_str());
+      for (size_t r : rows) std::printf(" %12.5g", s.believed_records[r].sigma(i));
+      std::printf("\n");
+    }
   }
   if (s.budget_records.empty()) return;
   const ErrorBudgetRecord& last = s.budget_records.back();
@@ -160,7 +179,8 @@ std::string AnalyzeJson(const LoadedModel& model, const CovarianceAnalysisSummar
       .Add("csv", files.csv)
       .Add("budget", files.budget)
       .Add("plot", files.plot)
-      .Add("trajectory", files.trajectory);
+      .Add("trajectory", files.trajectory)
+      .Add("design", files.design);
   std::string final_sigma = "{";
   for (size_t k = 0; k < s.navigation_states.size(); ++k) {
     const Index i = s.navigation_states[k];
@@ -168,6 +188,15 @@ std::string AnalyzeJson(const LoadedModel& model, const CovarianceAnalysisSummar
                    "\": " + FormatDouble17(s.records.back().sigma(i));
   }
   json.AddRaw("final_sigma", final_sigma + "}");
+  if (!s.believed_records.empty()) {  // design versus truth: the filter's own sigma
+    std::string believed = "{";
+    for (size_t k = 0; k < s.navigation_states.size(); ++k) {
+      const Index i = s.navigation_states[k];
+      believed += (k ? ", \"" : "\"") + JsonEscape(s.state_names[static_cast<size_t>(i)]) +
+                  "\": " + FormatDouble17(s.believed_records.back().sigma(i));
+    }
+    json.AddRaw("final_believed_sigma", believed + "}");
+  }
   std::string updates = "{";
   for (size_t k = 0; k < s.updates.size(); ++k)
     updates += (k ? ", \"" : "\"") + JsonEscape(s.updates[k].name) + "\": {\"updates\": " +

@@ -33,6 +33,7 @@ std::string SigmaPlotScript(const std::string& model_name, const CovarianceAnaly
 /// The files a run named (empty when not asked for; plot empty when none was written).
 struct AnalyzeFiles {
   std::string csv, budget, plot, trajectory;
+  std::string design;  ///< the --design model file
 };
 
 /// The JSON summary of a run (`wall_seconds`: the whole command).

@@ -44,6 +44,7 @@ struct AnalyzeArgs {
   std::string csv_path;
   std::string plot_path;
   std::string budget_path;
+  std::string design_path;
   bool json = false;
   bool no_progress = false;
   bool no_updates = false;
@@ -111,6 +112,10 @@ CovarianceAnalysisOptions Options(const AnalyzeArgs& args, const LoadedModel& lo
   }
   o.apply_updates = !args.no_updates;
   o.consider_states = args.consider;
+  if (!args.design_path.empty()) {
+    if (!args.trajectory_path.empty()) FailBadInput("--design: not supported with --trajectory");
+    o.design = LoadModelFile(args.design_path);
+  }
   if (!args.trajectory_path.empty()) {
     if (loaded.discrete) FailBadInput("--trajectory needs a continuous-time model");
     o.trajectory = ReadTrajectoryFile(args.trajectory_path);
@@ -180,7 +185,7 @@ int RunAnalyze(const AnalyzeArgs& args) {
   if (args.json) {
     const AnalyzeFiles files{args.csv_path, args.budget_path,
                              plot_note.empty() ? args.plot_path : std::string(),
-                             args.trajectory_path};
+                             args.trajectory_path, args.design_path};
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     std::cout << AnalyzeJson(loaded, s, files, wall) << std::flush;
   }
@@ -213,6 +218,10 @@ CommandAction SetupAnalyze(CLI::App* cmd) {
       ->check(NonEmptyFileName);
   cmd->add_option("--plot", args->plot_path,
                   "plot the navigation sigmas (FILE.png or FILE.svg, with gnuplot)")
+      ->check(NonEmptyFileName);
+  cmd->add_option("--design", args->design_path,
+                  "the filter's (design) model: its gains on this (truth) model; prints the "
+                  "true and the filter-believed sigma of the design's states")
       ->check(NonEmptyFileName);
   cmd->add_flag("--no-updates", args->no_updates,
                 "ignore the model file's measurements (the unaided analysis)");

@@ -303,6 +303,42 @@ TEST_F(CliAnalyzeTest, JsonUpdateCountsAndNoUpdatesIsTheUnaidedRun) {
   ExpectBadInput({"analyze", off, "--csv", PathOf("s.csv")}, "measurement 'z': period 0.75");
 }
 
+// --design: the design (walk alone, the fix of walk.x) on the truth (walk + Gauss-Markov): the
+// JSON true and believed sigmas are the library call's, the CSV has both; bad designs exit 2.
+TEST_F(CliAnalyzeTest, DesignVersusTruth) {
+  const auto truth = WriteText("truth.yaml", AidedModel());
+  const auto design = WriteText("design.yaml", R"(name: design
+blocks:
+  - {name: walk, type: custom, states: [x], F: [[0.0]], G: [[1.0]], Qc: [[0.1]],
+     initial_sigma: [2.0]}
+measurements:
+  - {name: fix, states: {walk.x: 1.0}, sigma: 0.4, period: 1.0}
+)");
+  const RunResult r =
+      Run({"analyze", truth, "--design", design, "--json", "--csv", PathOf("s.csv")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  CovarianceAnalysisOptions o;
+  o.design = LoadModelFile(design);
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(LoadModelFile(truth), o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  const std::string json = r.out;
+  const size_t believed = json.find("\"final_believed_sigma\"");
+  ASSERT_NE(believed, std::string::npos) << json;
+  EXPECT_EQ(JsonNumber(json, "walk.x"), s.records.back().sigma(0));  // final_sigma comes first
+  EXPECT_EQ(JsonNumber(json.substr(believed), "walk.x"), s.believed_records.back().sigma(0));
+  // Less process noise and a smaller fix sigma than the truth: the filter is optimistic.
+  EXPECT_LT(s.believed_records.back().sigma(0), s.records.back().sigma(0));
+  const auto rows = Csv(ReadText(PathOf("s.csv")));
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"time", "update", "walk.x", "believed:walk.x"}));
+  const auto bad = WriteText("bad.yaml", R"(name: bad
+blocks:
+  - {name: other, type: custom, states: [x], F: [[0.0]], initial_sigma: [1.0]}
+)");
+  fs::remove(PathOf("s.csv"));
+  ExpectBadInput({"analyze", truth, "--design", bad, "--csv", PathOf("s.csv")},
+                 "design: state 'other.x' is not a state of the truth model");
+}
+
 TEST_F(CliAnalyzeTest, BadInputs) {
   const std::string s = PathOf("s.csv");
   ExpectBadInput({"analyze", PathOf("missing.yaml"), "--csv", s}, "missing.yaml");

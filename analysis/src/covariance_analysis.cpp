@@ -18,139 +18,16 @@
 #include "covprop/core/error.hpp"
 #include "covprop/solvers/discretization.hpp"
 #include "covprop/solvers/filter.hpp"
+#include "covariance_analysis_loop.hpp"
 #include "covariance_analysis_update.hpp"
 
 namespace covprop {
 namespace {
 
+using namespace analysis_internal;
 using Clock = std::chrono::steady_clock;
-using Index = Eigen::Index;
 
 constexpr long long kPollSteps = 1024;  // steps between cancellation checks (a power of two)
-
-std::string Fmt(double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
-
-[[noreturn]] void Fail(const std::string& reason) {
-  throw InputError("CovarianceAnalysisOptions: " + reason);
-}
-
-// Whole number (>= 1) of `step`s in `span` (to 1e-9 relative), else -1.
-long long WholeSteps(double span, double step) {
-  const double ratio = span / step;
-  const double r = std::round(ratio);
-  if (!(r >= 1) || std::abs(ratio - r) > 1e-9 * std::max(1.0, r) || r > 4e12) return -1;
-  return static_cast<long long>(r);
-}
-
-// What the loop needs of the model, from either overload.
-struct Input {
-  LinearModel model;  // a copy: a trajectory rewrites its operating-point entries
-  const Matrix* P0 = nullptr;
-  bool discrete = false;
-  std::string source;  // the model file, for messages ("" without one)
-  std::optional<double> file_duration, file_dt;
-  std::vector<std::string> units;
-  std::vector<Index> nav;
-  std::optional<InsCouplingLayout> layout;
-  const std::vector<MeasurementSpec>* measurements = nullptr;  // the model file's, if any
-};
-
-// One measurement's epochs on the step grid: steps first, first + every, ... <= last, the
-// j-th at time start + j period (what the outages are compared with).
-struct Epochs {
-  const MeasurementSpec* spec = nullptr;
-  long long first = 0, every = 1, last = -1, next = 0;
-  long long j = 0;  // index of `next`
-  std::unique_ptr<JosephUpdater> full;  // a full R; diagonal R: the scalar updater
-  Matrix H;                             // dense H (full R only)
-};
-
-// The consider states of the options (a state or a whole block per name), increasing.
-std::vector<Index> ConsiderStates(const LinearModel& model, const CovarianceAnalysisOptions& o) {
-  std::vector<Index> out;
-  for (const std::string& name : o.consider_states) {
-    if (const auto i = model.states.Find(name)) {
-      out.push_back(*i);
-    } else if (const auto b = model.states.FindBlock(name)) {
-      const StateBlock& block = model.states.block(*b);
-      for (Index i = 0; i < block.size(); ++i) out.push_back(block.offset + i);
-    } else {
-      Fail("consider_states: no state or block named '" + name + "'");
-    }
-  }
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
-  return out;
-}
-
-// The epochs of every measurement; throws InputError for epochs off the dt grid.
-std::vector<Epochs> ScheduleUpdates(const Input& in, const CovarianceAnalysisOptions& o,
-                                    const CovarianceAnalysisSummary& s) {
-  std::vector<Epochs> out;
-  if (!o.apply_updates || !in.measurements) return out;
-  const Index n = in.model.num_states();
-  for (const MeasurementSpec& m : *in.measurements) {
-    const MeasurementSchedule& sc = m.schedule;
-    Epochs e;
-    e.spec = &m;
-    const std::string what = "measurement '" + m.name + "': ";
-    e.every = WholeSteps(sc.period, s.dt);
-    if (e.every < 0)
-      Fail(what + "period " + Fmt(sc.period) + " must be a whole number (>= 1) of dt " +
-           Fmt(s.dt) + " steps (update epochs lie on the step grid)");
-    e.first = sc.start == 0.0 ? 0 : WholeSteps(sc.start, s.dt);
-    if (e.first < 0)
-      Fail(what + "start " + Fmt(sc.start) + " must be a whole number of dt " + Fmt(s.dt) +
-           " steps (update epochs lie on the step grid)");
-    e.last = s.steps;
-    if (std::isfinite(sc.stop) && e.first <= s.steps) {
-      const double span = (sc.stop - sc.start) / sc.period;  // epochs after the first
-      const long long count = static_cast<long long>(std::floor(span + 1e-9));
-      e.last = std::min(e.last, e.first + count * e.every);
-    }
-    e.next = e.first;
-    if (!m.DiagonalR()) {
-      e.full = std::make_unique<JosephUpdater>();
-      e.H = m.DenseH(n);
-    }
-    out.push_back(std::move(e));
-  }
-  return out;
-}
-
-// Resolves duration, dt and the strides into `s`; throws InputError for what does not fit.
-void Resolve(const Input& in, const CovarianceAnalysisOptions& o, CovarianceAnalysisSummary* s) {
-  std::string why;
-  if (!o.IsValid(&why)) throw InputError("CovarianceAnalysisOptions: " + why);
-  s->duration = o.duration > 0 ? o.duration : in.file_duration.value_or(0.0);
-  s->dt = o.dt > 0 ? o.dt : in.file_dt.value_or(0.0);
-  if (!(s->duration > 0)) Fail("duration is required (the model gives no duration:)");
-  if (!(s->dt > 0)) Fail("dt is required (the model gives no dt:)");
-  if (in.discrete && in.file_dt && std::abs(s->dt - *in.file_dt) > 1e-12 * s->dt)
-    Fail("dt " + Fmt(s->dt) + " differs from the step of the discrete model (dt: " +
-         Fmt(*in.file_dt) + ")");
-  s->steps = WholeSteps(s->duration, s->dt);
-  if (s->steps < 0)
-    Fail("duration " + Fmt(s->duration) + " must be a whole number (>= 1) of dt " +
-         Fmt(s->dt) + " steps");
-  if (o.record_interval > 0) {
-    s->record_stride = WholeSteps(o.record_interval, s->dt);
-    if (s->record_stride < 0)
-      Fail("record_interval " + Fmt(o.record_interval) +
-           " must be a whole number (>= 1) of dt steps");
-  } else {
-    s->record_stride = std::max<long long>(1, (s->steps + 999) / 1000);  // about 1000 records
-  }
-  if (o.trajectory && in.discrete) Fail("a trajectory needs a continuous-time model");
-  const long long every = o.budget_every_records > 0
-                              ? o.budget_every_records
-                              : std::max<long long>(1, (s->steps / s->record_stride + 99) / 100);
-  s->budget_stride = s->record_stride * every;  // <= ~100 budget epochs by default
-}
 
 CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
   CovarianceAnalysisSummary s;
@@ -425,6 +302,7 @@ bool CovarianceAnalysisOptions::IsValid(std::string* error) const {
   if (budget_every_records < 0) return fail("budget_every_records must be >= 0");
   if (num_threads < 0) return fail("num_threads must be >= 0");
   if (trajectory && trajectory->empty()) return fail("trajectory has no samples");
+  if (design && trajectory) return fail("design: not supported along a trajectory");
   return true;
 }
 
@@ -463,6 +341,7 @@ CovarianceAnalysisSummary AnalyzeCovariance(const LoadedModel& model,
   if (options.trajectory && !model.discrete && model.num_states() > 0 &&
       options.IsValid(nullptr))
     in.layout = FindInsCoupling(model);
+  if (options.design) return RunDesign(in, *options.design, options);
   return Run(in, options);
 }
 
@@ -479,6 +358,7 @@ CovarianceAnalysisSummary AnalyzeCovariance(const LinearModel& model, const Matr
     throw InputError("P0 is not symmetric");
   if (options.trajectory)
     Fail("a trajectory needs the LoadedModel overload (the model file's ins block)");
+  if (options.design) Fail("design: a design model needs the LoadedModel overload");
   const Matrix P0s = 0.5 * (P0 + P0.transpose());
   Input in;
   in.model = model;

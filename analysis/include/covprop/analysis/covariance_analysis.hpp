@@ -70,6 +70,14 @@ struct CovarianceAnalysisOptions {
   /// states, that the updates carry but do not estimate (their gain rows are zero). Empty: every
   /// state is estimated. Unknown names are an InputError.
   std::vector<std::string> consider_states;
+  /// Design versus truth (docs/analysis.md#design-versus-truth): the filter's model. Its
+  /// gains come from its own P (its F, noise, P0 and measurements), and the true covariance of
+  /// its estimation error is propagated with this (the truth) model through those gains. Each
+  /// design state must be a truth state of the same name, each design measurement a truth
+  /// measurement of the same name and size (the truth's H and R act on the true error); the
+  /// schedule is the design's. Both continuous or both discrete; no trajectory; no error budget
+  /// (a warning says so).
+  std::optional<LoadedModel> design;
   /// Threads of the predict kernel: 0 = TBB's default, 1 = serial, k > 1 = at most k. The
   /// results do not depend on it.
   int num_threads = 0;
@@ -154,6 +162,14 @@ struct CovarianceAnalysisSummary {
   /// The consider states (indices, increasing) resolved from the options.
   std::vector<Eigen::Index> consider_states;
   Matrix P;  ///< the covariance after steps_done steps
+  /// With a design model: `records`, `P`, state_names, state_units and navigation_states are
+  /// those of the design's states and hold the true covariance of the filter's estimation
+  /// error; believed_records and believed_P hold the design filter's own (believed) covariance,
+  /// at the same times and kinds; truth_states[i] is the truth state of design state i.
+  /// Empty without a design.
+  std::vector<CovarianceRecord> believed_records;
+  Matrix believed_P;
+  std::vector<Eigen::Index> truth_states;
   /// The budget: its sources (with updates, a kMeasurement source per measurement of the model,
   /// after the P0 and noise sources) and the table at t = 0, every budget_stride steps and at
   /// the end (after that step's updates).
