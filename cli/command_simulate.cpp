@@ -1,8 +1,9 @@
 /// \file
 /// `covprop simulate MODEL.yaml --runs N --duration T [--dt DT] [--seed S] [--first-run K]
-/// [--record-every K] [--json] [--csv FILE] [--plot FILE.png]`: a Monte Carlo ensemble of the
-/// model against its propagated covariance (covprop/analysis/monte_carlo.hpp,
-/// docs/reliability.md). Prints a short report (or JSON); the CSV has one row per recorded
+/// [--record-every K] [--no-updates] [--json] [--csv FILE] [--plot FILE.png]`: a Monte Carlo
+/// ensemble of the model against its propagated covariance (covprop/analysis/monte_carlo.hpp,
+/// docs/reliability.md); with measurements, the Kalman filter's estimation errors against the
+/// aided covariance (docs/analysis.md#monte-carlo-validation-of-the-filter). Prints a short report (or JSON); the CSV has one row per recorded
 /// step and state: time, state, propagated and ensemble sigma, chi-square bounds, and the exact
 /// sums of this shard (so shards can be merged by adding them).
 
@@ -35,6 +36,7 @@ struct SimulateArgs {
   std::string record_every_text;
   std::string csv, plot;
   bool json = false;
+  bool no_updates = false;
 };
 
 long long ParseCount(const std::string& text, const std::string& option, long long min) {
@@ -140,7 +142,12 @@ int RunSimulate(const SimulateArgs& a) {
                        ? std::max<long long>(1, steps / 200)
                        : ParseCount(a.record_every_text, "--record-every", 1);
 
-  const MonteCarloSummary r = CallRejectingBadInput([&] { return Simulate(m.model, m.P0, o); });
+  // With measurements: a Kalman filter on each truth path, its estimation error against the
+  // aided covariance (docs/analysis.md#monte-carlo-validation-of-the-filter).
+  const bool filter = !m.measurements.empty() && !a.no_updates;
+  const MonteCarloSummary r = CallRejectingBadInput([&] {
+    return filter ? SimulateFilter(m.model, m.P0, m.measurements, o) : Simulate(m.model, m.P0, o);
+  });
   for (const std::string& w : r.warnings) PrintWarning(w);
   if (r.status == Status::kCancelled) ThrowIfInterrupted();
   if (r.status != Status::kSuccess) {
@@ -163,6 +170,7 @@ int RunSimulate(const SimulateArgs& a) {
         .Add("seed", static_cast<long long>(o.seed))
         .Add("dt", o.dt)
         .Add("duration", o.duration)
+        .Add("filter", filter)
         .Add("records", static_cast<long long>(r.records.size()))
         .Add("confidence", r.confidence)
         .Add("variances_checked", r.variances_checked)
@@ -177,9 +185,10 @@ int RunSimulate(const SimulateArgs& a) {
         .Add("warnings", r.warnings);
     std::cout << j.Str() << std::flush;
   } else {
-    std::printf("%lld runs of %s (%lld states), %zu recorded steps, seed %llu\n", r.runs,
+    std::printf("%lld runs of %s (%lld states), %zu recorded steps, seed %llu%s\n", r.runs,
                 m.name.c_str(), static_cast<long long>(m.num_states()), r.records.size(),
-                static_cast<unsigned long long>(o.seed));
+                static_cast<unsigned long long>(o.seed),
+                filter ? "; Kalman filter estimation errors against the aided covariance" : "");
     std::printf("ensemble variances outside their %.3g%% chi-square bounds: %lld of %lld "
                 "(about %.3g expected)\n",
                 100 * r.confidence, r.variances_outside, r.variances_checked,
@@ -211,6 +220,8 @@ CommandAction SetupSimulate(CLI::App* cmd) {
   cmd->add_option("--plot", args->plot, "plot ensemble against propagated sigma (PNG, gnuplot)")
       ->check(NonEmptyFileName);
   cmd->add_flag("--json", args->json, "print a JSON summary on standard output");
+  cmd->add_flag("--no-updates", args->no_updates,
+                "ignore the model's measurements (the unaided paths, without a filter)");
   cmd->footer("Exit status: 0 done, 1 failure (diverged), 2 bad input, 130 interrupted.");
   return [args]() { return RunSimulate(*args); };
 }

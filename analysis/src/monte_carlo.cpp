@@ -20,6 +20,7 @@
 #include "covprop/core/internal/symmetric.hpp"
 #include "covprop/core/internal/validation.hpp"
 #include "covprop/core/linear_model.hpp"
+#include "covprop/models/measurements.hpp"
 #include "covprop/solvers/discretization.hpp"
 
 namespace covprop {
@@ -107,13 +108,48 @@ struct Prepared {
   Matrix Phi, Qd, P0;
   long long steps = 0;
   std::vector<long long> record_steps;
+  // The Kalman filter's updates (SimulateFilter): (step, measurement), by step then file order.
+  const std::vector<MeasurementSpec>* measurements = nullptr;
+  std::vector<std::pair<long long, size_t>> events;
+  std::vector<Matrix> H, R_root;  // per measurement: dense H, a square root of R
   Status status = Status::kSuccess;
   std::string message;
   std::vector<std::string> warnings;
 };
 
+// The epochs start + j period <= stop (and <= the duration) of every measurement outside its
+// outages, which must lie on the dt grid (1e-9 relative); throws covprop::InputError.
+void AddUpdateEvents(const std::vector<MeasurementSpec>& measurements, double dt, Prepared* p) {
+  const Eigen::Index n = p->Phi.rows();
+  p->measurements = &measurements;
+  double cells = 0;
+  for (size_t i = 0; i < measurements.size(); ++i) {
+    const MeasurementSpec& m = measurements[i];
+    const MeasurementSchedule& sc = m.schedule;
+    for (long long j = 0;; ++j) {
+      const double t = sc.start + static_cast<double>(j) * sc.period;
+      if (t > sc.stop || t > static_cast<double>(p->steps) * dt * (1 + 1e-12)) break;
+      const double ratio = t / dt;
+      const long long step = std::llround(ratio);
+      if (std::abs(ratio - static_cast<double>(step)) > 1e-9 * std::max(1.0, ratio))
+        throw InputError("measurement '" + m.name + "': epoch t = " + std::to_string(t) +
+                         " s is not a whole number of dt steps");
+      if (sc.InOutage(t)) continue;
+      p->events.push_back({step, i});
+      cells += static_cast<double>(n) * static_cast<double>(m.size());
+      if (cells > static_cast<double>(1 << 26))
+        throw InputError("the Kalman gains of all update epochs need too much memory: simulate "
+                         "a shorter duration");
+    }
+    p->H.push_back(m.DenseH(n));
+    p->R_root.push_back(PsdSquareRoot(m.R, "R of measurement '" + m.name + "'"));
+  }
+  std::stable_sort(p->events.begin(), p->events.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+}
+
 Prepared Prepare(const LinearModel& model, const Matrix& P0, const MonteCarloOptions& o,
-                 bool need_runs) {
+                 bool need_runs, const std::vector<MeasurementSpec>* measurements = nullptr) {
   model.Validate();
   // Summarize() and SamplePath() ignore runs: check the rest.
   MonteCarloOptions checked = o;
@@ -149,6 +185,7 @@ Prepared Prepare(const LinearModel& model, const Matrix& P0, const MonteCarloOpt
     throw InputError(std::to_string(p.record_steps.size()) + " recorded steps of " +
                                 std::to_string(n) +
                                 " states need too much memory: record fewer steps");
+  if (measurements && !measurements->empty()) AddUpdateEvents(*measurements, o.dt, &p);
   return p;
 }
 
@@ -159,6 +196,7 @@ struct Reference {
   std::vector<Vector> scale;  // sqrt(P_ii), 1 where P_ii = 0
   std::vector<Matrix> whitening;
   std::vector<int> rank;
+  std::vector<Matrix> gains;  // the filter's K of each update event (n x m)
   bool finite = true;
 };
 
@@ -166,8 +204,36 @@ Reference Propagated(const Prepared& p, double rank_tolerance, bool whiten) {
   Reference ref;
   const Eigen::Index n = p.Phi.rows();
   Matrix P = p.P0, t(n, n);
-  size_t next = 0;
+  size_t next = 0, event = 0;
   for (long long k = 0; k <= p.steps && next < p.record_steps.size(); ++k) {
+    if (k > 0) {
+      t.noalias() = p.Phi * P;
+      Matrix nextP = p.Qd;
+      nextP.noalias() += t * p.Phi.transpose();
+      Symmetrize(&nextP);
+      P.swap(nextP);
+    }
+    // The filter's updates at step k: the optimal gain and the Joseph form (as the analysis).
+    for (; event < p.events.size() && p.events[event].first == k; ++event) {
+      const size_t m = p.events[event].second;
+      const Matrix& H = p.H[m];
+      const Matrix& R = (*p.measurements)[m].R;
+      const Matrix U = P * H.transpose();
+      Matrix S = H * U + R;
+      Symmetrize(&S);
+      const Eigen::LLT<Matrix> llt(S);
+      if (llt.info() != Eigen::Success) {
+        ref.finite = false;
+        return ref;
+      }
+      Matrix K = llt.solve(U.transpose()).transpose();
+      const Matrix A = Matrix::Identity(n, n) - K * H;
+      t.noalias() = A * P;
+      P.noalias() = t * A.transpose();
+      P.noalias() += K * R * K.transpose();
+      Symmetrize(&P);
+      ref.gains.push_back(std::move(K));
+    }
     if (k == p.record_steps[next]) {
       if (!P.allFinite()) {
         ref.finite = false;
@@ -195,13 +261,6 @@ Reference Propagated(const Prepared& p, double rank_tolerance, bool whiten) {
       ref.scale.push_back(std::move(s));
       ref.rank.push_back(r);
       ++next;
-    }
-    if (k < p.steps) {
-      t.noalias() = p.Phi * P;
-      Matrix nextP = p.Qd;
-      nextP.noalias() += t * p.Phi.transpose();
-      Symmetrize(&nextP);
-      P.swap(nextP);
     }
   }
   return ref;
@@ -378,9 +437,12 @@ Matrix SamplePath(const LinearModel& model, const Matrix& P0, double dt, long lo
   return path;
 }
 
-MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
-                           const MonteCarloOptions& options, const MonteCarloSums& sums) {
-  const Prepared p = Prepare(model, P0, options, false);
+namespace {
+
+MonteCarloSummary SummarizeImpl(const LinearModel& model, const Matrix& P0,
+                                const std::vector<MeasurementSpec>* measurements,
+                                const MonteCarloOptions& options, const MonteCarloSums& sums) {
+  const Prepared p = Prepare(model, P0, options, false, measurements);
   const Eigen::Index n = p.Phi.rows();
   if (sums.steps != p.record_steps || sums.x.size() != p.record_steps.size() ||
       (!sums.x.empty() && static_cast<Eigen::Index>(sums.x[0].size()) != n))
@@ -441,10 +503,12 @@ MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
   return result;
 }
 
-MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
-                          const MonteCarloOptions& options) {
+MonteCarloSummary SimulateImpl(const LinearModel& model, const Matrix& P0,
+                               const std::vector<MeasurementSpec>* measurements,
+                               const MonteCarloOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  Prepared p = Prepare(model, P0, options, true);
+  Prepared p = Prepare(model, P0, options, true, measurements);
+  const bool filtered = !p.events.empty();
   const Eigen::Index n = p.Phi.rows();
   MonteCarloSums total = EmptySums(p, n);
   auto finish = [&](Status status, const std::string& message) {
@@ -468,7 +532,7 @@ MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
   tbb::enumerable_thread_specific<MonteCarloSums> partial([&] { return EmptySums(p, n); });
   auto body = [&](const tbb::blocked_range<long long>& range) {
     MonteCarloSums& acc = partial.local();
-    Vector u(n), x(n), next(n), w;
+    Vector u(n), x(n), next(n), w, xh, v, innovation, err;
     for (long long run = range.begin(); run != range.end(); ++run) {
       if (overflow.load(std::memory_order_relaxed) || cancelled.load(std::memory_order_relaxed))
         return;
@@ -477,26 +541,54 @@ MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
         return;
       }
       NormalStream normal(RunSeed(options.seed, options.first_run + run));
+      // The measurement noise has its own stream, so the truth paths are the unaided ones.
+      NormalStream noise(RunSeed(~options.seed, options.first_run + run));
       normal.Fill(&u);
       x.noalias() = S0 * u;
-      size_t rec = 0;
+      if (filtered) xh.setZero(n);  // the filter starts at the mean
+      size_t rec = 0, event = 0;
       for (long long k = 0; k <= p.steps; ++k) {
+        if (k > 0) {
+          if (((k - 1) & 4095) == 4095 && options.cancel.IsCancelled()) {
+            cancelled = true;
+            return;
+          }
+          normal.Fill(&u);
+          next.noalias() = p.Phi * x;
+          next.noalias() += Sd * u;
+          x.swap(next);
+          if (filtered) {
+            next.noalias() = p.Phi * xh;
+            xh.swap(next);
+          }
+        }
+        // z = H x + v, x_hat += K (z - H x_hat): the estimation error is x - x_hat.
+        for (; event < p.events.size() && p.events[event].first == k; ++event) {
+          const size_t m = p.events[event].second;
+          v.resize(p.R_root[m].cols());
+          noise.Fill(&v);
+          innovation.noalias() = p.H[m] * (x - xh);
+          innovation.noalias() += p.R_root[m] * v;
+          xh.noalias() += ref.gains[event] * innovation;
+        }
         if (rec < p.record_steps.size() && k == p.record_steps[rec]) {
-          if (!x.allFinite()) {
+          if (filtered) err = x - xh;
+          const Vector& e_now = filtered ? err : x;
+          if (!e_now.allFinite()) {
             overflow = true;
             return;
           }
           for (Eigen::Index i = 0; i < n; ++i) {
-            const double v = x(i) / ref.scale[rec](i);
-            if (!(std::fabs(v) < 0x1.0p30)) {  // 2^30 sigma: the path has diverged
+            const double val = e_now(i) / ref.scale[rec](i);
+            if (!(std::fabs(val) < 0x1.0p30)) {  // 2^30 sigma: the path has diverged
               overflow = true;
               return;
             }
-            acc.x[rec][static_cast<size_t>(i)].Add(v);
-            acc.xx[rec][static_cast<size_t>(i)].Add(v * v);
+            acc.x[rec][static_cast<size_t>(i)].Add(val);
+            acc.xx[rec][static_cast<size_t>(i)].Add(val * val);
           }
           if (ref.rank[rec] > 0) {
-            w.noalias() = ref.whitening[rec].transpose() * x;
+            w.noalias() = ref.whitening[rec].transpose() * e_now;
             const double e = w.squaredNorm() / ref.rank[rec];
             if (!(e < 0x1.0p58)) {
               overflow = true;
@@ -506,15 +598,6 @@ MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
           }
           ++rec;
         }
-        if (k == p.steps) break;
-        if ((k & 4095) == 4095 && options.cancel.IsCancelled()) {
-          cancelled = true;
-          return;
-        }
-        normal.Fill(&u);
-        next.noalias() = p.Phi * x;
-        next.noalias() += Sd * u;
-        x.swap(next);
       }
       acc.runs += 1;
     }
@@ -530,10 +613,34 @@ MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
   if (overflow)
     return finish(Status::kOverflow,
                   "a sample path diverged (unstable model over this duration)");
-  MonteCarloSummary result = Summarize(model, P0, options, total);
+  MonteCarloSummary result = SummarizeImpl(model, P0, measurements, options, total);
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+}  // namespace
+
+MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
+                           const MonteCarloOptions& options, const MonteCarloSums& sums) {
+  return SummarizeImpl(model, P0, nullptr, options, sums);
+}
+
+MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
+                          const MonteCarloOptions& options) {
+  return SimulateImpl(model, P0, nullptr, options);
+}
+
+MonteCarloSummary SimulateFilter(const LinearModel& model, const Matrix& P0,
+                                 const std::vector<MeasurementSpec>& measurements,
+                                 const MonteCarloOptions& options) {
+  return SimulateImpl(model, P0, &measurements, options);
+}
+
+MonteCarloSummary SummarizeFilter(const LinearModel& model, const Matrix& P0,
+                                  const std::vector<MeasurementSpec>& measurements,
+                                  const MonteCarloOptions& options, const MonteCarloSums& sums) {
+  return SummarizeImpl(model, P0, &measurements, options, sums);
 }
 
 }  // namespace covprop

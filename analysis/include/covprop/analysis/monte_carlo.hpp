@@ -34,6 +34,7 @@
 namespace covprop {
 
 struct LinearModel;
+struct MeasurementSpec;
 
 /// Options of Simulate(); defaults noted.
 struct MonteCarloOptions {
@@ -134,6 +135,24 @@ MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
 /// runs and first_run are ignored.
 MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
                            const MonteCarloOptions& options, const MonteCarloSums& sums);
+
+/// Kalman-filter validation of an aided analysis (docs/analysis.md#monte-carlo-validation-of-
+/// the-filter): each run simulates the truth path as Simulate() does (the same draws), the
+/// measurements `z = H x + v`, v ~ N(0, R), at their epochs (start + j period <= stop, outside
+/// the outages, on the dt grid) from a second stream of the run, and a Kalman filter from
+/// x_hat(0) = 0 with the gains of the propagated covariance (optimal gain and Joseph update
+/// at each epoch, the analysis recursion); the statistics are those of the estimation error
+/// x - x_hat against that covariance (after the updates of a recorded step). Shards merge as
+/// for Simulate() (SummarizeFilter). Throws covprop::InputError as Simulate() does, and for an
+/// epoch off the dt grid or gains over 2^26 numbers in all. Without measurements it is
+/// Simulate().
+MonteCarloSummary SimulateFilter(const LinearModel& model, const Matrix& P0,
+                                 const std::vector<MeasurementSpec>& measurements,
+                                 const MonteCarloOptions& options);
+/// Summarize() for the sums of SimulateFilter() shards.
+MonteCarloSummary SummarizeFilter(const LinearModel& model, const Matrix& P0,
+                                  const std::vector<MeasurementSpec>& measurements,
+                                  const MonteCarloOptions& options, const MonteCarloSums& sums);
 
 /// One sample path of run `run` of the ensemble `seed` (the same path Simulate() uses):
 /// column k is x at step k, k = 0..steps. For spectral checks of shaping filters.
