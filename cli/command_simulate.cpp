@@ -3,9 +3,10 @@
 /// [--record-every K] [--no-updates] [--json] [--csv FILE] [--plot FILE.png]`: a Monte Carlo
 /// ensemble of the model against its propagated covariance (covprop/analysis/monte_carlo.hpp,
 /// docs/reliability.md); with measurements, the Kalman filter's estimation errors against the
-/// aided covariance (docs/analysis.md#monte-carlo-validation-of-the-filter). Prints a short report (or JSON); the CSV has one row per recorded
-/// step and state: time, state, propagated and ensemble sigma, chi-square bounds, and the exact
-/// sums of this shard (so shards can be merged by adding them).
+/// aided covariance (docs/analysis.md#monte-carlo-validation-of-the-filter). Prints a short
+/// report (or JSON); the CSV has one row per recorded step and state: time, state, propagated
+/// and ensemble sigma, chi-square bounds, and the exact sums of this shard (so shards can be
+/// merged by adding them).
 
 #include <algorithm>
 #include <charconv>

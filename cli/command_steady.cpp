@@ -3,9 +3,10 @@
 /// covariance of a YAML model, F P + P F' + G Qc G' = 0 (discrete models: P = F P F' + G Qd G'):
 /// sigma per state and the strongest correlations. A model with measurements gives instead the
 /// steady filter covariance at their common period (covprop::FilterSteadyState, discrete
-/// Riccati): the predicted and the updated sigma per state; --no-updates ignores them. Where some modes have no steady state (random walks,
-/// ramps, random constants, Schuler and vertical-channel modes) it exits 3 naming those STATES,
-/// and prints the steady part that still exists. The computation is one library call,
+/// Riccati): the predicted and the updated sigma per state; --no-updates ignores them. Where
+/// some modes have no steady state (random walks, ramps, random constants, Schuler and
+/// vertical-channel modes) it exits 3 naming those STATES, and prints the steady part that
+/// still exists. The computation is one library call,
 /// covprop::ModelSteadyState (covprop/analysis/steady_state.hpp); this file prints it.
 
 #include <algorithm>

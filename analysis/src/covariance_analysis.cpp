@@ -178,7 +178,8 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
             for (Index r = 0; r < m.size() && ok; ++r) {
               const MeasurementRow& row = m.rows[static_cast<size_t>(r)];
               ok = scalar.Update(&P, row, m.R(r, r));
-              if (ok && budget_gains) budget_gains->Scalar(scalar.gain(), row, m.R(r, r), noise_part[i]);
+              if (ok && budget_gains)
+                budget_gains->Scalar(scalar.gain(), row, m.R(r, r), noise_part[i]);
             }
           }
           if (ok && e.full && budget_gains) budget_gains->Full(K, e.H, m.R, noise_part[i]);

@@ -41,7 +41,8 @@ void BudgetGainUpdater::Scalar(const Vector& k, const MeasurementRow& h, double 
     // u = P_j h^T over the columns h touches, s = h u (+ r for the measurement's own part):
     // (I - k h) P_j (I - k h)^T (+ r k k^T) = P_j - k u^T - u k^T + s k k^T.
     Vector u = Vector::Zero(n);
-    for (size_t t = 0; t < h.columns.size(); ++t) u.noalias() += h.coefficients[t] * p.col(h.columns[t]);
+    for (size_t t = 0; t < h.columns.size(); ++t)
+      u.noalias() += h.coefficients[t] * p.col(h.columns[t]);
     double s = j == noise_part ? r : 0.0;
     for (size_t t = 0; t < h.columns.size(); ++t) s += h.coefficients[t] * u(h.columns[t]);
     for (Index c = 0; c < n; ++c) {

@@ -198,7 +198,8 @@ CovarianceAnalysisSummary RunDesign(Input& truth, const LoadedModel& design,
       Symmetrize(&Pa);
       ++s.updates[i].updates;
     }
-    if (rec) record(t, updated ? CovarianceRecordKind::kUpdated : CovarianceRecordKind::kPropagated);
+    if (rec)
+      record(t, updated ? CovarianceRecordKind::kUpdated : CovarianceRecordKind::kPropagated);
     return true;
   };
 
