@@ -9,7 +9,8 @@
 /// entries of the ins block are rewritten at each trajectory epoch (zero-order hold at the start
 /// of each dt step) and re-discretized. The error budget (covprop/analysis/error_budget.hpp)
 /// advances by exact Van Loan steps over each run of constant F between budget epochs, and its
-/// sum is checked against the propagated P. When the model file has measurements
+/// sum is checked against the propagated P (with updates, every part goes through the same
+/// gains and each measurement's noise is one more part). When the model file has measurements
 /// (LoadedModel::measurements) and `apply_updates` is on, each is applied at its epochs by the
 /// Joseph-form update (sequential sparse scalar updates for a diagonal R, JosephUpdater for a
 /// full R), and the predicted and the updated covariance are both recorded at those epochs.
@@ -62,12 +63,21 @@ struct CovarianceAnalysisOptions {
   /// Apply the model file's measurements (LoadedModel::measurements) at their epochs, which must
   /// lie on the dt grid (start and period whole numbers of dt steps; else InputError). False:
   /// the unaided analysis, bitwise as for a model without measurements. With updates applied
-  /// the error budget is not computed (a warning says so).
+  /// the error budget runs through the gains of the run, with one more source per measurement
+  /// (`meas:<name>`, its noise K R K^T; docs/analysis.md#error-budget-with-updates).
   bool apply_updates = true;
   /// Consider states (Schmidt-Kalman): state names, or block names for all of a block's
   /// states, that the updates carry but do not estimate (their gain rows are zero). Empty: every
   /// state is estimated. Unknown names are an InputError.
   std::vector<std::string> consider_states;
+  /// Design versus truth (docs/analysis.md#design-versus-truth): the filter's model. Its
+  /// gains come from its own P (its F, noise, P0 and measurements), and the true covariance of
+  /// its estimation error is propagated with this (the truth) model through those gains. Each
+  /// design state must be a truth state of the same name, each design measurement a truth
+  /// measurement of the same name and size (the truth's H and R act on the true error); the
+  /// schedule is the design's. Both continuous or both discrete; no trajectory; no error budget
+  /// (a warning says so).
+  std::optional<LoadedModel> design;
   /// Threads of the predict kernel: 0 = TBB's default, 1 = serial, k > 1 = at most k. The
   /// results do not depend on it.
   int num_threads = 0;
@@ -152,7 +162,17 @@ struct CovarianceAnalysisSummary {
   /// The consider states (indices, increasing) resolved from the options.
   std::vector<Eigen::Index> consider_states;
   Matrix P;  ///< the covariance after steps_done steps
-  /// The budget: its sources and the table at t = 0, every budget_stride steps and at the end.
+  /// With a design model: `records`, `P`, state_names, state_units and navigation_states are
+  /// those of the design's states and hold the true covariance of the filter's estimation
+  /// error; believed_records and believed_P hold the design filter's own (believed) covariance,
+  /// at the same times and kinds; truth_states[i] is the truth state of design state i.
+  /// Empty without a design.
+  std::vector<CovarianceRecord> believed_records;
+  Matrix believed_P;
+  std::vector<Eigen::Index> truth_states;
+  /// The budget: its sources (with updates, a kMeasurement source per measurement of the model,
+  /// after the P0 and noise sources) and the table at t = 0, every budget_stride steps and at
+  /// the end (after that step's updates).
   /// Empty when it was not computed (error_budget off, or a discrete model).
   std::vector<BudgetSource> budget_sources;
   std::vector<ErrorBudgetRecord> budget_records;
