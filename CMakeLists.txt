@@ -90,6 +90,13 @@ endif()
 if(COVPROP_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
+# The Python package covprop (python/, docs/python.md): on by default when pybind11 and Python 3
+# with NumPy are found; python/detect.cmake prints one line saying why it is off otherwise.
+include(python/detect.cmake)
+option(COVPROP_PYTHON "Build the Python package covprop (pybind11)" ${COVPROP_PYTHON_FOUND})
+if(COVPROP_PYTHON)
+  add_subdirectory(python)
+endif()
 
 include(cmake/CovpropInstall.cmake)
 
