@@ -44,6 +44,20 @@ def solve_lyapunov_factor(A, B, kind="continuous", method="auto", *, E=None, che
     return L, _check("solve_lyapunov_factor", s, check)
 
 
+def _csc(A):
+    """A as a canonical CSC matrix (sorted, no duplicates), as Eigen's SparseMatrix needs it;
+    None stays None. The arrays are converted once by the binding either way."""
+    if A is None:
+        return None
+    import scipy.sparse as sp
+
+    A = sp.csc_matrix(A)
+    if not A.has_canonical_format:
+        A = A.copy()
+        A.sum_duplicates()  # also sorts the row indices
+    return A
+
+
 def solve_lyapunov_low_rank(A, B, kind="continuous", *, E=None, check=True, **options):
     """Low-rank ADI for large sparse problems: ``Q = B Bᵀ``, returns ``(Z, summary)`` with
     ``P ≈ Z Zᵀ`` (docs/low-rank-adi.md).
@@ -55,7 +69,7 @@ def solve_lyapunov_low_rank(A, B, kind="continuous", *, E=None, check=True, **op
     it returns.
     """
     o = _options(_c.LowRankOptions, "solve_lyapunov_low_rank", options)
-    Z, s = _c._lyapunov_low_rank(kind, A, B, E, o)
+    Z, s = _c._lyapunov_low_rank(kind, _csc(A), B, _csc(E), o)
     return Z, _check("solve_lyapunov_low_rank", s, check)
 
 
@@ -85,7 +99,7 @@ def solve_riccati_low_rank(A, B, C, R, kind="continuous", *, E=None, check=True,
     """Low-rank Riccati (``Q = B Bᵀ``, ``P ≈ Z Zᵀ``) for large sparse A (scipy.sparse).
     Returns ``(Z, summary)``; keywords are fields of ``LowRankRiccatiOptions``."""
     o = _options(_c.LowRankRiccatiOptions, "solve_riccati_low_rank", options)
-    Z, s = _c._riccati_low_rank(kind, A, B, C, R, E, o)
+    Z, s = _c._riccati_low_rank(kind, _csc(A), B, C, R, _csc(E), o)
     return Z, _check("solve_riccati_low_rank", s, check)
 
 
@@ -107,7 +121,8 @@ def propagate(Phi, Qd, P0, steps, *, method="auto", block_sizes=(), num_threads=
               check=True):
     """Applies ``P ← Φ P Φᵀ + Q_d`` ``steps`` times from P0; returns ``(P, summary)``.
 
-    ``method``: ``auto``, ``dense``, ``block-sparse``, ``diagonal-tail``, ``square-root``.
+    ``method``: ``auto``, ``dense``, ``block-sparse`` (``summary.method`` may also name the
+    ``diagonal-tail`` kernel that auto chose).
     Interruptible: Ctrl-C (or ``cancel.cancel()`` of a CancellationToken) stops it; Ctrl-C
     raises KeyboardInterrupt, a cancelled token gives status ``cancelled``.
     """
