@@ -136,6 +136,26 @@ void BindLyapunov(py::module_& m) {
       },
       py::arg("kind"), py::arg("A"), py::arg("B"), py::arg("E"), py::arg("options"));
   m.def(
+      "_time_lyapunov",
+      [](const std::string& kind, py::handle A, py::handle Q, const LyapunovOptions& options,
+         int repeats) {
+        // The C++ side of benchmarks/python_overhead.py: the same one-shot call, timed here.
+        const EquationKind k = Kind(kind);
+        const Matrix a = ToMatrix(A, "A"), q = ToMatrix(Q, "Q");
+        std::vector<double> seconds(static_cast<size_t>(std::max(repeats, 0)));
+        py::gil_scoped_release release;
+        for (double& t : seconds) {
+          const auto start = std::chrono::steady_clock::now();
+          Matrix P;
+          const LyapunovSummary s = SolveLyapunov(k, a, q, &P, options);
+          t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          if (s.status != Status::kSuccess) t = -1.0;
+        }
+        return seconds;
+      },
+      py::arg("kind"), py::arg("A"), py::arg("Q"), py::arg("options"), py::arg("repeats"),
+      "Benchmark hook: wall seconds of `repeats` SolveLyapunov calls made from C++.");
+  m.def(
       "relative_residual",
       [](const std::string& kind, py::handle A, py::handle Q, py::handle P, py::handle E) {
         const Matrix a = ToMatrix(A, "A"), q = ToMatrix(Q, "Q"), p = ToMatrix(P, "P");
