@@ -68,4 +68,9 @@ if(COVPROP_BUILD_TESTS)
     set_tests_properties(python.${name} PROPERTIES LABELS python TIMEOUT 120
       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;${_cli}")
   endforeach()
+  add_test(NAME python.install
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+            -DPREFIX=${PROJECT_BINARY_DIR}/python-install-test -DSITE=${COVPROP_PYTHON_INSTALL_DIR}
+            -DPYTHON=${Python3_EXECUTABLE} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+  set_tests_properties(python.install PROPERTIES LABELS "python;install" TIMEOUT 120)
 endif()

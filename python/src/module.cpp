@@ -140,23 +140,6 @@ PYBIND11_MODULE(_covprop, m) {
       [] { return py::make_tuple(LastInput().data, LastInput().copies); },
       "Debug hook for the copy test: (address of the NumPy buffer the last dense input was read "
       "from, copies it took to reach the library).");
-  m.def(
-      "_run_interruptible_sleep",
-      [](double seconds, CancellationToken token) {
-        // For the Ctrl-C test: a loop that polls its token like the library's long loops.
-        RunInterruptible(
-            [&] {
-              const auto end = std::chrono::steady_clock::now() +
-                               std::chrono::duration<double>(seconds);
-              while (std::chrono::steady_clock::now() < end && !token.IsCancelled())
-                std::this_thread::sleep_for(std::chrono::milliseconds(1));
-            },
-            [&] { token.Cancel(); });
-        return token.IsCancelled();
-      },
-      py::arg("seconds"), py::arg("token"),
-      "Test hook: sleeps `seconds` interruptibly; True when stopped through the token.");
-
   BindSolvers(m);
   BindAnalysis(m);
 }
