@@ -151,8 +151,9 @@ void BindModel(py::module_& m) {
             return LoadString(t[0].cast<std::string>(), t[1].cast<std::string>());
           }));
 
-  m.def("_load_model", &LoadFile, py::arg("path"));
-  m.def("_load_model_string", &LoadString, py::arg("text"), py::arg("source"));
+  m.def("_load_model", &LoadFile, py::arg("path"), py::call_guard<py::gil_scoped_release>());
+  m.def("_load_model_string", &LoadString, py::arg("text"), py::arg("source"),
+        py::call_guard<py::gil_scoped_release>());
 }
 
 void BindAnalyze(py::module_& m) {

@@ -160,7 +160,9 @@ void BindLyapunov(py::module_& m) {
       [](const std::string& kind, py::handle A, py::handle Q, py::handle P, py::handle E) {
         const Matrix a = ToMatrix(A, "A"), q = ToMatrix(Q, "Q"), p = ToMatrix(P, "P");
         const std::optional<Matrix> e = ToOptionalMatrix(E, "E");
-        return RelativeResidual(Kind(kind), a, q, p, e ? &*e : nullptr);
+        const EquationKind k = Kind(kind);
+        py::gil_scoped_release release;
+        return RelativeResidual(k, a, q, p, e ? &*e : nullptr);
       },
       py::arg("kind"), py::arg("A"), py::arg("Q"), py::arg("P"), py::arg("E") = py::none(),
       "The relative residual of docs/conventions.md for a candidate P.");
@@ -306,7 +308,7 @@ void BindRiccati(py::module_& m) {
             if (k == EquationKind::kDiscrete && !s && !e) Ppost = FilteredCovariance(c, r, P);
           }
         }
-        py::object gain = K.size() || summary.status == Status::kSuccess ? ToNumpy(std::move(K)) : py::none();
+        py::object gain = summary.status == Status::kSuccess ? ToNumpy(std::move(K)) : py::none();
         py::object post = Ppost.size() ? ToNumpy(std::move(Ppost)) : py::none();
         return py::make_tuple(ToNumpy(std::move(P)), std::move(summary), gain, post);
       },
@@ -391,8 +393,9 @@ void BindRiccati(py::module_& m) {
         const Matrix a = ToMatrix(A, "A"), c = ToMatrix(C, "C"), q = ToMatrix(Q, "Q"),
                      r = ToMatrix(R, "R"), p = ToMatrix(P, "P");
         const std::optional<Matrix> s = ToOptionalMatrix(S, "S"), e = ToOptionalMatrix(E, "E");
-        return RiccatiRelativeResidual(Kind(kind), a, c, q, r, p, s ? &*s : nullptr,
-                                       e ? &*e : nullptr);
+        const EquationKind k = Kind(kind);
+        py::gil_scoped_release release;
+        return RiccatiRelativeResidual(k, a, c, q, r, p, s ? &*s : nullptr, e ? &*e : nullptr);
       },
       py::arg("kind"), py::arg("A"), py::arg("C"), py::arg("Q"), py::arg("R"), py::arg("P"),
       py::arg("S") = py::none(), py::arg("E") = py::none(),
@@ -501,7 +504,9 @@ void BindPropagation(py::module_& m) {
             PredictorOptions o;
             o.block_sizes = std::move(block_sizes);
             o.kernel.num_threads = num_threads;
-            p.Prepare(ToMatrix(Phi, "Phi"), ToMatrix(Qd, "Qd"), o);
+            const Matrix phi = ToMatrix(Phi, "Phi"), qd = ToMatrix(Qd, "Qd");
+            py::gil_scoped_release release;
+            p.Prepare(phi, qd, o);
           },
           py::arg("Phi"), py::arg("Qd"), py::arg("block_sizes") = std::vector<Eigen::Index>{},
           py::arg("num_threads") = 0,

@@ -45,6 +45,16 @@ blocks:
 """
 
 
+def test_analysis_bad_input_is_value_error(root):
+    m = covprop.load_model_string(GM)
+    with pytest.raises(ValueError, match="duration"):
+        covprop.analyze(m, duration=-1.0)
+    with pytest.raises(ValueError, match="nope"):
+        covprop.analyze(m, consider_states=["nope"])
+    with pytest.raises(ValueError, match="dt"):
+        covprop.simulate(m, runs=2, duration=1.0, dt=float("nan"))
+
+
 def test_steady_state_closed_form():
     m = covprop.load_model_string(GM)
     s = covprop.steady_state(m)
