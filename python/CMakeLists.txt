@@ -1,7 +1,7 @@
 # The Python package covprop (docs/python.md): the extension module covprop._covprop plus the
 # pure-Python files of python/covprop, assembled in ${PROJECT_BINARY_DIR}/python so that
 # `PYTHONPATH=build/python python3 -c "import covprop"` works without installing.
-if(NOT COVPROP_PYTHON_FOUND)
+if(NOT COVPROP_PYTHON_USABLE)
   message(FATAL_ERROR "COVPROP_PYTHON is ON but ${_covprop_python_why}")
 endif()
 
