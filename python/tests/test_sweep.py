@@ -53,11 +53,15 @@ def test_dask_sweep_and_monte_carlo_equal_serial():
             Client(cluster) as client:
         dask_rows = sw.sweep(TEMPLATE, grid, analyze_kwargs=kw, measure=after_outage,
                              client=client)
+        # the same code pointed at a scheduler address (a real cluster's tcp://host:8786)
+        by_address = sw.sweep(TEMPLATE, grid, analyze_kwargs=kw,
+                              measure=after_outage, scheduler=cluster.scheduler_address)
         gm = sw.model_from_template(TEMPLATE, {"sigma": 1.0, "tau": 5.0, "period": 1.0})
         mc = sw.monte_carlo(gm, 30, 3, client=client, duration=5.0, dt=0.5, seed=4)
     drop = lambda rows: [{k: v for k, v in r.items() if k != "seconds"}
                          for r in sw.as_records(rows)]
     assert drop(dask_rows) == drop(serial)  # bitwise: same floats
+    assert drop(by_address) == drop(serial)
     assert len(drop(serial)) == 8 and all(r["status"] == "success" for r in drop(serial))
     # σ after the outage grows with σ of the process and with the measurement period
     s = {(r["sigma"], r["tau"], r["period"]): r["sigma_after_outage"] for r in drop(serial)}
