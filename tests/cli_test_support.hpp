@@ -87,6 +87,18 @@ inline void ExpectOneErrorLine(const RunResult& r) {
   EXPECT_EQ(r.err.rfind("covprop: ", 0), 0u) << "stderr: " << r.err;
 }
 
+// A diagnostic after warnings: every line but the last is "warning: ...", the last "covprop: ...".
+inline void ExpectErrorLineAfterWarnings(const RunResult& r) {
+  EXPECT_FALSE(r.err.empty() || r.err.back() != '\n') << "stderr: " << r.err;
+  const std::size_t last = r.err.rfind('\n', r.err.size() >= 2 ? r.err.size() - 2 : 0);
+  const std::size_t start = last == std::string::npos ? 0 : last + 1;
+  EXPECT_EQ(r.err.compare(start, 9, "covprop: "), 0) << "stderr: " << r.err;
+  for (std::size_t pos = 0; pos < start;) {
+    EXPECT_EQ(r.err.compare(pos, 9, "warning: "), 0) << "stderr: " << r.err;
+    pos = r.err.find('\n', pos) + 1;
+  }
+}
+
 #ifdef COVPROP_CLI_PATH
 // Starts covprop with `args`: stdin /dev/null, stdout and stderr to the given files. `in_child`
 // runs in the child just before exec (environment, resource limits). Returns the child's pid

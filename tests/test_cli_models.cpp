@@ -148,7 +148,8 @@ TEST_F(ModelCommands, SteadyOnEveryBundledModel) {
     if (stable) {
       EXPECT_TRUE(r.err.empty()) << r.err;
     } else {
-      ExpectOneErrorLine(r);
+      // A model with measurements may warn first (outages ignored, a method's fallback).
+      ExpectErrorLineAfterWarnings(r);
       EXPECT_TRUE(Contains(r.err, "no steady state")) << r.err;
     }
   }
