@@ -32,25 +32,29 @@ def test_inputs_are_read_from_the_callers_buffer():
 
 def test_gil_is_released_during_a_solve():
     rng = np.random.default_rng(1)
-    A, Q = stable_matrix(rng, 250), spd_matrix(rng, 250)
+    A, Q = stable_matrix(rng, 200), spd_matrix(rng, 200)
     started = threading.Event()
-    spent = []
+    window = []
 
     def solve():
         started.set()
         t0 = time.perf_counter()
         covprop.solve_lyapunov(A, Q, num_threads=1)
-        spent.append(time.perf_counter() - t0)
+        window.extend([t0, time.perf_counter()])
 
     t = threading.Thread(target=solve)
     t.start()
     started.wait()
-    ticks = 0
-    while t.is_alive():  # pure Python: runs only while the solve does not hold the GIL
-        ticks += 1
+    ticks = []
+    while t.is_alive():  # each tick needs the GIL; sleeping leaves the CPU to the solve
+        ticks.append(time.perf_counter())
+        time.sleep(0.0005)
     t.join()
-    assert spent[0] > 0.05  # long enough for the count to mean something
-    assert ticks > 10000
+    t0, t1 = window
+    margin = 0.1 * (t1 - t0)
+    # Had the solve held the GIL, no tick could fall inside it (only around its entry and exit).
+    inside = [x for x in ticks if t0 + margin < x < t1 - margin]
+    assert len(inside) >= 5, (len(ticks), t1 - t0)
 
 
 def test_ctrl_c_stops_a_long_analysis(root):
