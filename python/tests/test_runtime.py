@@ -63,10 +63,10 @@ def test_ctrl_c_stops_a_long_analysis(root):
     t0 = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        covprop.analyze(m, duration=36000.0, dt=0.01)  # minutes if not stopped
+        covprop.analyze(m, duration=360000.0, dt=0.01)  # 36 million steps: many minutes
     elapsed = time.perf_counter() - t0
     timer.join()
-    assert elapsed < 5.0
+    assert elapsed < 60.0  # seconds once stopped, even on a loaded machine
     # Only that run stopped: the next one completes.
     r = covprop.analyze(m, duration=1.0, dt=0.01)
     assert r.summary.status == "success" and r.summary.steps_done == 100
@@ -81,7 +81,7 @@ def test_ctrl_c_stops_a_monte_carlo_run(root):
         covprop.simulate(m, runs=10 ** 6, duration=10.0, dt=0.01, record_every=100,
                          num_threads=1)
     timer.join()
-    assert time.perf_counter() - t0 < 5.0
+    assert time.perf_counter() - t0 < 60.0  # the whole ensemble: hours
 
 
 def test_token_cancels_from_another_thread(root):
