@@ -16,3 +16,11 @@ add_executable(covprop-bench ${COVPROP_BENCH_SOURCES})
 target_link_libraries(covprop-bench PRIVATE
   covprop::covprop covprop_internal benchmark::benchmark ${SLICOT_LIBRARY} LAPACK::LAPACK BLAS::BLAS)
 target_compile_options(covprop-bench PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+
+# CAREX/DAREX accuracy sweep (docs/riccati.md#carex-and-darex): a separate small executable,
+# run by scripts/bench --collections together with benchmarks/scipy_riccati.py.
+add_executable(covprop-riccati-collections ${CMAKE_CURRENT_SOURCE_DIR}/riccati_collections.cpp)
+target_link_libraries(covprop-riccati-collections PRIVATE
+  covprop::covprop ${SLICOT_LIBRARY} LAPACK::LAPACK BLAS::BLAS)
+target_compile_options(covprop-riccati-collections PRIVATE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

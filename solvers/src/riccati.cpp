@@ -4,12 +4,14 @@
 #include "covprop/solvers/riccati.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "covprop/core/error.hpp"
 #include "covprop/core/internal/threads.hpp"
@@ -126,6 +128,9 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 // A closed loop within this (relative to the problem's scale; discrete: of 1) of the boundary
 // is diagnosed: a boundary eigenvalue of the pencil is only computed to about sqrt(eps).
 constexpr double kNearBoundary = 1e-8;
+// `auto` compares all methods on problems up to this size whose rcond estimate is below this.
+constexpr Index kAutoCompareLimit = 200;
+constexpr double kAutoCompareRcond = 1e-3;
 
 
 void RequireSize(const Matrix& m, Index rows, Index cols, const char* name) {
@@ -340,6 +345,20 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
   const bool near_boundary = !(margin < -kNearBoundary);
   if (mr.status != Status::kSuccess || !stabilizing || near_boundary) {
     if (summary->modes.empty()) summary->modes = internal::DiagnoseModes(pr);
+    if (mr.status == Status::kSuccess && stabilizing) {
+      // Only the margin is small (relative to the problem's scale). An undetectable mode that
+      // is stable beyond the accuracy of its eigenvalue (~ n eps scale) stays in the closed
+      // loop unchanged and does no harm: badly scaled models (CAREX 2.7) have such modes.
+      const double tol = 1e3 * static_cast<double>(n) * kEps;
+      auto harmless = [&](const RiccatiMode& m) {
+        const double gap = pr.continuous ? -m.eigenvalue.real() / pr.scale
+                                         : 1.0 - std::abs(m.eigenvalue);
+        return !m.undriven && gap > tol;
+      };
+      summary->modes.erase(
+          std::remove_if(summary->modes.begin(), summary->modes.end(), harmless),
+          summary->modes.end());
+    }
     if (!summary->modes.empty()) {
       std::string text = "no stabilizing solution: mode";
       text += summary->modes.size() > 1 ? "s " : " ";
@@ -405,6 +424,51 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
   }
 }
 
+// `auto`: doubling (or schur), and when that fails without naming a mode that rules a
+// stabilizing solution out, or its refined residual stays above the rounding level, or a small
+// problem is ill-conditioned, schur and then newton too; the success with the smallest residual
+// is kept (docs/riccati.md#methods).
+void SolveAuto(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Matrix* P,
+               RiccatiSummary* summary) {
+  const RiccatiSummary before = *summary;
+  Solve(pr, options, P, summary);
+  const double limit = std::max(1e-14, 10.0 * static_cast<double>(pr.n) * kEps);
+  // A small ill-conditioned problem is solved by every method (cheap there), and the smallest
+  // residual kept: near the boundary the methods' forward errors differ by orders (CAREX 2.4).
+  auto accurate = [&](const RiccatiSummary& s) {
+    const bool ill = pr.n <= kAutoCompareLimit && s.rcond_estimate < kAutoCompareRcond;
+    return s.status == Status::kSuccess && s.relative_residual <= limit && !ill;
+  };
+  for (RiccatiMethod m : {RiccatiMethod::kSchur, RiccatiMethod::kNewton}) {
+    if (accurate(*summary) || summary->status == Status::kCancelled || !summary->modes.empty())
+      return;
+    if (m == summary->method) continue;
+    RiccatiOptions other = options;
+    other.method = m;
+    RiccatiSummary s = before;
+    Matrix Pm;
+    Solve(pr, other, &Pm, &s);
+    const bool better = s.status == Status::kSuccess &&
+                        (summary->status != Status::kSuccess ||
+                         s.relative_residual < summary->relative_residual);
+    if (s.status == Status::kCancelled) {
+      *summary = std::move(s);
+      *P = std::move(Pm);
+      return;
+    }
+    if (better) {
+      const std::string was =
+          summary->status == Status::kSuccess
+              ? "relative residual " + Num(summary->relative_residual)
+              : std::string(ToString(summary->status)) + " (" + summary->message + ")";
+      s.warnings.push_back(std::string("auto: ") + ToString(summary->method) + " gave " + was +
+                           "; " + ToString(m) + " was more accurate");
+      *summary = std::move(s);
+      *P = std::move(Pm);
+    }
+  }
+}
+
 }  // namespace
 
 RiccatiSummary SolveRiccati(EquationKind kind, const Matrix& A, const Matrix& C, const Matrix& Q,
@@ -466,7 +530,8 @@ RiccatiSummary SolveRiccati(EquationKind kind, const Matrix& A, const Matrix& C,
       return;
     }
     if (!BuildProblem(&pr, rmin > rtol, &summary)) return;
-    Solve(pr, options, P, &summary);
+    if (options.method == RiccatiMethod::kAuto) SolveAuto(pr, options, P, &summary);
+    else Solve(pr, options, P, &summary);
   });
   if (summary.method == RiccatiMethod::kAuto) summary.method = RiccatiMethod::kDoubling;
   summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
