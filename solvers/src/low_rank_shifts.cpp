@@ -1,7 +1,8 @@
 /// \file
 /// ADI shifts (docs/low-rank-adi.md): Penzl's heuristic (Arnoldi Ritz values of E^-1 A and
 /// A^-1 E, min-max selection) and the self-generating projection shifts, with the stability
-/// check on the Ritz values.
+/// check on the Ritz values. The Ritz values and the selection are shared with RADI
+/// (internal/penzl_shifts.hpp, low_rank_ritz.cpp).
 
 #include <algorithm>
 #include <cmath>
@@ -10,120 +11,23 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
-#include <Eigen/QR>
-
 #include "covprop/solvers/internal/lr_adi_solver.hpp"
+#include "covprop/solvers/internal/penzl_shifts.hpp"
 
 namespace covprop::internal::lr {
 
+using penzl::ArnoldiRitz;
+using penzl::PenzlSelect;
+using penzl::ProjectedRitz;
+
 namespace {
-
-/// Arnoldi with full re-orthogonalization; returns the Ritz values (eigenvalues of H_k).
-template <typename Op>
-std::vector<Complex> ArnoldiRitz(const Op& op, const Vector& start, int steps) {
-  const Eigen::Index n = start.size();
-  steps = static_cast<int>(std::min<Eigen::Index>(steps, n));
-  std::vector<Complex> ritz;
-  if (steps <= 0) return ritz;
-  Matrix V(n, steps + 1);
-  Matrix H = Matrix::Zero(steps + 1, steps);
-  V.col(0) = start / start.norm();
-  int k = 0;
-  for (; k < steps; ++k) {
-    Vector w = op(V.col(k));
-    if (!w.allFinite()) break;
-    const double wnorm = w.norm();
-    for (int pass = 0; pass < 2; ++pass) {  // classical Gram-Schmidt, twice
-      const Vector h = V.leftCols(k + 1).transpose() * w;
-      w.noalias() -= V.leftCols(k + 1) * h;
-      H.col(k).head(k + 1) += h;
-    }
-    const double beta = w.norm();
-    H(k + 1, k) = beta;
-    if (beta <= 1e-12 * std::max(wnorm, 1e-300)) {
-      ++k;
-      break;  // invariant subspace found: the Ritz values are eigenvalues
-    }
-    V.col(k + 1) = w / beta;
-  }
-  if (k == 0) return ritz;
-  Eigen::EigenSolver<Matrix> es(H.topLeftCorner(k, k), false);
-  if (es.info() != Eigen::Success) return ritz;
-  for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i) ritz.push_back(es.eigenvalues()(i));
-  return ritz;
-}
-
-/// |prod_{p in P} (t - p)/(t + conj p)| over a shift set with conjugates included.
-double AdiRational(Complex t, const std::vector<Complex>& shifts) {
-  double v = 1.0;
-  for (const Complex& p : shifts) {
-    v *= std::abs(t - p) / std::abs(t + std::conj(p));
-    if (p.imag() != 0.0) v *= std::abs(t - std::conj(p)) / std::abs(t + p);
-  }
-  return v;
-}
-
-/// Penzl's min-max choice of `count` shifts from the candidate set (Ritz values, Re < 0).
-/// Complex candidates stand for conjugate pairs (kept with Im > 0) and count twice.
-std::vector<Complex> PenzlSelect(const std::vector<Complex>& candidates, int count) {
-  std::vector<Complex> chosen;
-  if (candidates.empty()) return chosen;
-  double best = std::numeric_limits<double>::infinity();
-  Complex first = candidates[0];
-  for (const Complex& p : candidates) {
-    double worst = 0.0;
-    for (const Complex& t : candidates) worst = std::max(worst, AdiRational(t, {p}));
-    if (worst < best) best = worst, first = p;
-  }
-  chosen.push_back(first);
-  int used = first.imag() != 0.0 ? 2 : 1;
-  while (used < count) {
-    double worst = -1.0;
-    Complex next = candidates[0];
-    for (const Complex& t : candidates) {
-      const double v = AdiRational(t, chosen);
-      if (v > worst) worst = v, next = t;
-    }
-    if (worst <= 0.0) break;  // every candidate already a shift
-    chosen.push_back(next);
-    used += next.imag() != 0.0 ? 2 : 1;
-  }
-  return chosen;
-}
 
 /// Normalizes Ritz values into shift candidates: tiny imaginary parts dropped (all of them for a
 /// symmetric pencil), one of each conjugate pair kept (Im > 0), duplicates removed.
 std::vector<Complex> Candidates(const std::vector<Complex>& ritz, bool symmetric) {
   std::vector<Complex> out;
-  for (Complex z : ritz) {
-    if (symmetric || std::abs(z.imag()) <= 1e-10 * std::abs(z)) z = {z.real(), 0.0};
-    if (z.imag() < 0) z = std::conj(z);
-    bool dup = false;
-    for (const Complex& o : out) dup = dup || std::abs(o - z) <= 1e-12 * std::abs(z);
-    if (!dup) out.push_back(z);
-  }
+  for (const Complex& z : ritz) penzl::AddCandidate(&out, penzl::Realified(z, symmetric));
   return out;
-}
-
-/// Ritz values of the pencil (A, E) on the span of the columns of Y (orthonormalized).
-std::vector<Complex> ProjectedRitz(const SparseMatrix& A, const SparseMatrix* E, const Matrix& Y) {
-  std::vector<Complex> ritz;
-  if (Y.cols() == 0) return ritz;
-  Eigen::ColPivHouseholderQR<Matrix> qr(Y);
-  const Eigen::Index r = qr.rank();
-  if (r == 0) return ritz;
-  const Matrix Q = (qr.householderQ() * Matrix::Identity(Y.rows(), r));
-  const Matrix Ah = Q.transpose() * (A * Q);
-  Matrix Eh = E ? Matrix(Q.transpose() * (*E * Q)) : Matrix::Identity(r, r);
-  Eigen::GeneralizedEigenSolver<Matrix> ges(Ah, Eh, false);
-  if (ges.info() != Eigen::Success) return ritz;
-  for (Eigen::Index i = 0; i < r; ++i) {
-    const Complex a = ges.alphas()(i);
-    const double b = ges.betas()(i);
-    if (b != 0.0 && std::isfinite(std::abs(a / b))) ritz.push_back(a / b);
-  }
-  return ritz;
 }
 
 }  // namespace
