@@ -9,6 +9,9 @@
 /// SB02OD solves the regulator equation; the filter equation is its dual: A -> A^T, B = C^T,
 /// L = S = 0. Its solution is checked against the contract residual once, in set-up.
 ///
+/// With COVPROP_BENCH_RICCATI_DIR set, each problem is also written there as Matrix Market
+/// (riccati_<kind>_<n>_{A,C,Q,R}.mtx) for the SciPy baseline (scripts/bench --riccati-baselines).
+///
 /// Low rank: `riccati/low-rank/rail1357` times RADI (SolveLowRankRiccati, the defaults of
 /// `covprop riccati continuous ... --b`, exact residual included) on the Oberwolfach rail model
 /// n = 1357 (A, B, C, E; R = I), and in the same iterations the low-rank Lyapunov solve of the
@@ -70,6 +73,15 @@ const RiccatiProblem& GetRiccatiProblem(EquationKind kind, int n) {
   pr.Q = B * B.transpose();
   pr.Q = (0.5 * (pr.Q + pr.Q.transpose())).eval();
   pr.R = Matrix::Identity(p, p);
+  // The SciPy baseline (benchmarks/scipy_riccati.py dense) solves the same problems.
+  if (const char* dir = std::getenv("COVPROP_BENCH_RICCATI_DIR"); dir && *dir) {
+    const std::string stem = std::string(dir) + "/riccati_" + KindName(kind) + "_" +
+                             std::to_string(n) + "_";
+    WriteMatrixMarket(stem + "A.mtx", pr.A);
+    WriteMatrixMarket(stem + "C.mtx", pr.C);
+    WriteMatrixMarket(stem + "Q.mtx", pr.Q);
+    WriteMatrixMarket(stem + "R.mtx", pr.R);
+  }
   return pr;
 }
 

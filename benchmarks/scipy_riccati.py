@@ -1,7 +1,24 @@
 #!/usr/bin/python3
-"""SciPy side of the Riccati comparisons (docs/riccati.md#carex-and-darex).
+"""SciPy side of the Riccati and low-rank comparisons (docs/riccati.md, docs/benchmarks.md).
 
     scipy_riccati.py collections DIR [--out FILE]
+    scipy_riccati.py dense DIR BENCH_JSON [--out FILE]
+    scipy_riccati.py rail RAIL_DIR COVPROP [--sizes N,...] [--radi] [--bench BENCH] [--out FILE]
+
+dense: the problems that covprop-bench's riccati cases wrote to DIR (COVPROP_BENCH_RICCATI_DIR)
+timed with solve_continuous_are / solve_discrete_are (process CPU time, like covprop-bench),
+next to the covprop and SB02OD medians of BENCH_JSON (the same run); the dual mapping as in
+riccati_bench.cpp (A -> A^T, B = C^T).
+
+rail: a plain SciPy LR-ADI (SuperLU, 16 log-spaced real shifts between the extreme eigenvalues
+of the pencil, one factorization per shift reused while the shifts cycle, stop at
+||W^T W||_F / ||B^T B||_F <= 1e-10) on the steel-rail models against `COVPROP lyap continuous
+... --b` (and with --radi `COVPROP riccati continuous ... --b`, R = I) in the same run. Times
+are CPU seconds (user + system: the tool's from the kernel, SciPy's process_time), so that a
+loaded machine does not distort the ratio; run with OPENBLAS_NUM_THREADS=1. The tool's time
+includes reading the files and writing Z as text (the SciPy time excludes reading); with
+--bench, covprop-bench's BM_LowRankRailExact gives the library's own CPU time (with the exact
+residual, like the tool), and the SciPy ratio is taken against it.
 
 DIR is what covprop-riccati-collections wrote (cases.tsv and one folder of Matrix Market files
 per case). For every case SciPy's solve_continuous_are / solve_discrete_are solves the regulator
@@ -15,6 +32,7 @@ import argparse
 import csv
 import math
 import os
+import resource
 import sys
 
 import numpy as np
@@ -163,6 +181,146 @@ def collections(args):
     return 0
 
 
+def dense(args):
+    import glob
+    import json
+    import time
+    with open(args.bench_json) as f:
+        run = json.load(f)
+    med = {}
+    for b in run["benchmarks"]:
+        if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
+            continue
+        scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b.get("time_unit", "ns")]
+        # "riccati/<kind>/<case>/n:<n>/process_time/real_time" -> "riccati/<kind>/<case>/<n>"
+        parts = [x for x in b.get("run_name", b["name"]).split("/")
+                 if x not in ("process_time", "real_time") and ":" not in x or x.startswith("n:")]
+        med["/".join(x[2:] if x.startswith("n:") else x for x in parts)] = (b["cpu_time"] * scale, b)
+    lines = ["| kind | n | p | SB02OD s | SciPy s | covprop auto s | auto / SB02OD | auto / SciPy "
+             "| residual SB02OD | residual SciPy | residual auto |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for path in sorted(glob.glob(os.path.join(args.dir, "riccati_*_A.mtx")),
+                       key=lambda p: (p.split("_")[-3], int(p.split("_")[-2]))):
+        stem = path[:-len("A.mtx")]
+        kind, n = stem.split("_")[-3], int(stem.split("_")[-2])
+        F, C, Q, R = (read(stem + k + ".mtx") for k in "ACQR")
+        a, b = F.T.copy(), C.T.copy()
+        cont = kind == "continuous"
+        solve = scipy.linalg.solve_continuous_are if cont else scipy.linalg.solve_discrete_are
+        t0 = time.process_time()
+        X = solve(a, b, Q, R)
+        t = time.process_time() - t0
+        res = residual(cont, a, b, Q, R, None, X)
+        sb = med.get(f"riccati/{kind}/sb02od/{n}")
+        au = med.get(f"riccati/{kind}/auto/{n}")
+
+        def ratio(x, y):
+            return f"{x[0] / y:.3f}" if x and y else "–"
+
+        lines.append(f"| {kind} | {n} | {C.shape[0]} | {sb[0]:.3g} | {t:.3g} | "
+                     f"{au[0]:.3g} | {ratio(au, sb[0]) if sb else '–'} | {ratio(au, t)} | "
+                     f"{fmt(sb[1].get('relative_residual')) if sb else '–'} | {fmt(res)} | "
+                     f"{fmt(au[1].get('relative_residual')) if au else '–'} |"
+                     if sb and au else
+                     f"| {kind} | {n} | {C.shape[0]} | – | {t:.3g} | – | – | – | – | {fmt(res)} | – |")
+    emit("\n".join(lines) + "\n", args.out)
+    return 0
+
+
+def lr_adi(A, E, B, tol=1e-10, nshifts=16, maxit=500):
+    """Plain G-LR-ADI for A X E^T + E X A^T + B B^T = 0 (A, E symmetric, the pencil stable)."""
+    import scipy.sparse.linalg as sla
+    lmax = abs(sla.eigsh(A, k=1, M=E, which="LM", tol=1e-2, return_eigenvectors=False)[0])
+    lmin = abs(sla.eigsh(A, k=1, M=E, sigma=0, which="LM", tol=1e-2,
+                         return_eigenvectors=False)[0])
+    shifts = -np.logspace(np.log10(lmin), np.log10(lmax), nshifts)
+    W = np.array(B, dtype=float)
+    bnorm = np.linalg.norm(W.T @ W)
+    factors, cols = {}, []
+    res = math.inf
+    it = 0
+    while it < maxit:
+        k = it % nshifts
+        if k not in factors:
+            factors[k] = sla.splu((A + shifts[k] * E).tocsc())
+        V = factors[k].solve(W)
+        cols.append(math.sqrt(-2.0 * shifts[k]) * V)
+        W = W - 2.0 * shifts[k] * (E @ V)
+        it += 1
+        res = np.linalg.norm(W.T @ W) / bnorm
+        if res <= tol:
+            break
+    return np.hstack(cols), it, res
+
+
+def rail(args):
+    import json
+    import subprocess
+    import tempfile
+    import time
+    lines = ["| n | covprop library s (covprop-bench) | covprop lyap --b s (tool, with I/O) | "
+             "SciPy LR-ADI s | SciPy / covprop library | covprop iterations, rank"
+             " | SciPy iterations, rank, ‖WᵀW‖/‖BᵀB‖ |"
+             + (" covprop riccati --b s (tool) | RADI / lyap (tools) | RADI relative residual, "
+                "iterations, rank |" if args.radi else ""),
+             "| --- | --- | --- | --- | --- | --- | --- |"
+             + (" --- | --- | --- |" if args.radi else "")]
+    tmp = tempfile.mkdtemp()
+    eye = os.path.join(tmp, "I6.mtx")
+    scipy.io.mmwrite(eye, np.eye(6))
+    for n in [int(x) for x in args.sizes.split(",")]:
+        f = {k: os.path.join(args.rail_dir, f"rail_{n}_{k}.mtx") for k in "ABCE"}
+        if not all(os.path.exists(p) for p in f.values()):
+            lines.append(f"| {n} | no data | | | | |")
+            continue
+        def tool(*cmd):
+            """The command's JSON and its CPU time (user + system, from the kernel)."""
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            out = subprocess.run([args.covprop, *cmd, "--json"], capture_output=True, text=True)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            return json.loads(out.stdout), cpu
+        ly, t_ly = tool("lyap", "continuous", f["A"], "--b", f["B"], "--e", f["E"], "--factor",
+                        os.path.join(tmp, "Zl.mtx"))
+        A = scipy.io.mmread(f["A"]).tocsc()
+        E = scipy.io.mmread(f["E"]).tocsc()
+        B = read(f["B"])
+        t0 = time.process_time()
+        Z, it, res = lr_adi(A, E, B)
+        t_sp = time.process_time() - t0
+        t_lib = None
+        if args.bench:
+            # BM_LowRankRailExact: the library solve with its exact residual, as the tool
+            # does, one BLAS thread; main-thread CPU time (LR-ADI runs on that thread).
+            out = subprocess.run([args.bench, f"--benchmark_filter=^BM_LowRankRailExact/{n}/",
+                                  "--benchmark_format=json"], capture_output=True, text=True)
+            for b in json.loads(out.stdout).get("benchmarks", []):
+                if not b.get("error_occurred"):
+                    t_lib = b["cpu_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3,
+                                             "s": 1.0}[b.get("time_unit", "s")]
+        row = (f"| {n} | {t_lib:.3g} | " if t_lib else f"| {n} | – | ") + (
+               f"{t_ly:.3g} | {t_sp:.3g} | "
+               f"{t_sp / t_lib:.2f} | " if t_lib else f"{t_ly:.3g} | {t_sp:.3g} | – | ") + (
+               f"{ly['iterations']}, {ly['rank']} | {it}, {Z.shape[1]}, {res:.1e} |")
+        if args.radi:
+            ra, t_ra = tool("riccati", "continuous", f["A"], f["C"], eye, "--b", f["B"], "--e",
+                            f["E"], "--factor", os.path.join(tmp, "Zr.mtx"))
+            row += (f" {t_ra:.3g} | {t_ra / t_ly:.2f} | "
+                    f"{fmt(ra['relative_residual'])}, {ra['iterations']}, {ra['rank']} |")
+        lines.append(row)
+        print(row, file=sys.stderr, flush=True)
+    emit("\n".join(lines) + "\n", args.out)
+    return 0
+
+
+def emit(text, out):
+    if out:
+        with open(out, "w") as f:
+            f.write(text)
+    else:
+        sys.stdout.write(text)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -170,6 +328,19 @@ def main():
     c.add_argument("dir")
     c.add_argument("--out")
     c.set_defaults(run=collections)
+    d = sub.add_parser("dense", help="SciPy on covprop-bench's dense Riccati problems")
+    d.add_argument("dir")
+    d.add_argument("bench_json")
+    d.add_argument("--out")
+    d.set_defaults(run=dense)
+    r = sub.add_parser("rail", help="plain SciPy LR-ADI against covprop lyap --b on the rail")
+    r.add_argument("rail_dir")
+    r.add_argument("covprop")
+    r.add_argument("--sizes", default="1357,5177,20209")
+    r.add_argument("--radi", action="store_true")
+    r.add_argument("--bench", help="covprop-bench, for the library's CPU time")
+    r.add_argument("--out")
+    r.set_defaults(run=rail)
     args = p.parse_args()
     return args.run(args)
 

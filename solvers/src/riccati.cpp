@@ -129,7 +129,7 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 // is diagnosed: a boundary eigenvalue of the pencil is only computed to about sqrt(eps).
 constexpr double kNearBoundary = 1e-8;
 // `auto` compares all methods on problems up to this size whose rcond estimate is below this.
-constexpr Index kAutoCompareLimit = 200;
+constexpr Index kAutoCompareLimit = 16;
 constexpr double kAutoCompareRcond = 1e-3;
 
 
