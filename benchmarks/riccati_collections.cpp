@@ -177,7 +177,8 @@ std::vector<Case> AllCases() {
   for (double eps : decades(0, -8)) add(true, 2, 2, {eps}, 0, "eps=" + Num(eps));
   for (double eps : decades(0, 8)) add(true, 2, 3, {eps}, 0, "eps=" + Num(eps));
   for (double eps : decades(0, -8)) add(true, 2, 4, {eps}, 0, "eps=" + Num(eps));
-  for (double eps : {1.0, 1e-2, 1e-4, 1e-6, 1e-8, 0.0}) add(true, 2, 5, {eps}, 0, "eps=" + Num(eps));
+  for (double eps : {1.0, 1e-2, 1e-4, 1e-6, 1e-8, 0.0})
+    add(true, 2, 5, {eps}, 0, "eps=" + Num(eps));
   for (double eps : decades(0, 8)) add(true, 2, 6, {eps}, 0, "eps=" + Num(eps));
   for (double eps : decades(0, -8)) add(true, 2, 7, {eps}, 0, "eps=" + Num(eps));
   for (double eps : decades(0, -8)) add(true, 2, 8, {eps}, 0, "eps=" + Num(eps));

@@ -1,9 +1,9 @@
-// Hard examples of SLICOT's CAREX / DAREX collections (BB01AD / BB02AD; docs/riccati.md#carex-and-darex),
-// generated here from their documented formulas, solved by `auto` in the filter form (F = A^T,
-// C = B^T of the collection's regulator equation) and held to the goal: within 10x of the better
-// of SB02OD and SciPy. The reference figures are those of the sweep table in docs/riccati.md
-// (covprop-riccati-collections + benchmarks/scipy_riccati.py), measured with SLICOT 5.7 and
-// SciPy 1.10; the exact solutions are the collections' closed forms.
+// Hard examples of SLICOT's CAREX / DAREX collections (BB01AD / BB02AD;
+// docs/riccati.md#carex-and-darex), generated here from their documented formulas, solved by
+// `auto` in the filter form (F = A^T, C = B^T of the collection's regulator equation) and held
+// to the goal: within 10x of the better of SB02OD and SciPy. The reference figures are those of
+// the sweep table in docs/riccati.md (covprop-riccati-collections + benchmarks/scipy_riccati.py),
+// measured with SLICOT 5.7 and SciPy 1.10; the exact solutions are the collections' closed forms.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
