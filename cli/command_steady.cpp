@@ -64,7 +64,11 @@ int RunFilterSteady(const SteadyArgs& args, const LoadedModel& m) {
   std::vector<std::string> warnings = pm.warnings;
   warnings.insert(warnings.end(), s.warnings.begin(), s.warnings.end());
   if (!args.out.empty() && !d.steady_states.empty()) WriteMatrixOrStdout(args.out, d.P_prior);
-  PrintWarnings(warnings);
+  // Exit 3 keeps stderr to its one error line: the warnings then go to the JSON or stdout.
+  const bool complete = d.unsteady_states.empty();
+  if (complete) PrintWarnings(warnings);
+  if (!complete && !args.json)
+    for (const std::string& w : warnings) std::cout << "warning: " << w << "\n";
   const std::string method = ToString(d.riccati.method);
   if (args.json) {
     std::string states = "[";

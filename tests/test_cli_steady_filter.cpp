@@ -131,7 +131,8 @@ measurements:
   const RunResult r = Run({"steady", model, "--json"});
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_TRUE(Contains(r.out, "\"unsteady_states\": [\"a.x\"]")) << r.out;
-  EXPECT_TRUE(Contains(r.err, "outages are ignored")) << r.err;
+  test::ExpectOneErrorLine(r);  // the warnings go to the JSON
+  EXPECT_TRUE(Contains(r.out, "outages are ignored")) << r.out;
   EXPECT_GT(StateNumber(r.out, "a.y", "sigma_updated"), 0.0) << r.out;
 }
 
