@@ -133,6 +133,92 @@ TEST(AllanData, CsvAndRawReadersAgreeWithTheMatrix) {
   fs::remove_all(dir);
 }
 
+// Long double reference straight from the definition: the phase summed in long double (64-bit
+// mantissa) and the second differences in long double.
+std::vector<long double> ReferenceAvar(const std::vector<float>& y, double tau0,
+                                       const std::vector<long long>& ms) {
+  std::vector<long double> th(y.size() + 1, 0.0L), out;
+  for (size_t k = 0; k < y.size(); ++k) th[k + 1] = th[k] + static_cast<long double>(y[k]) * tau0;
+  for (long long m : ms) {
+    long double s = 0.0L;
+    const size_t terms = th.size() - 2 * m;
+    for (size_t k = 0; k < terms; ++k) {
+      const long double d = th[k + 2 * m] - 2.0L * th[k + m] + th[k];
+      s += d * d;
+    }
+    out.push_back(s / (2.0L * terms * (m * tau0) * (m * tau0)));
+  }
+  return out;
+}
+
+TEST(AllanData, BlockedPhaseAgainstALongDoubleReference) {
+  // 2^20 + 777 rate samples with a large bias (1e3), a rate random walk (so removing the first
+  // samples' mean does not keep the phase small) and white noise. Measured: the blocked phase is
+  // within 1.3e-13 (at m = 1, 4e-14 above); a plain double running sum of the samples is off by
+  // 1e-10 at m = 1 and 3e-11 at m ~ 4096. Averaging factors straddle the 4096-sample blocks
+  // and 8192-term chunks of the kernel.
+  std::mt19937_64 gen(17);
+  std::normal_distribution<double> nd;
+  const size_t n = (1u << 20) + 777;
+  std::vector<float> y(n);
+  double walk = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    walk += 1e-2 * nd(gen);
+    y[k] = static_cast<float>(1e3 + walk + nd(gen));
+  }
+  const double rate = 100.0;
+  AllanDataOptions o;
+  o.rate = rate;
+  for (double m : {1.0, 3.0, 4095.0, 4096.0, 4097.0, 8191.0, 8193.0, 12345.0, 65536.0, 200001.0,
+                   static_cast<double>(n / 2)})
+    o.tau.push_back(m / rate);
+  Matrix M(static_cast<Eigen::Index>(n), 1);
+  for (size_t k = 0; k < n; ++k) M(static_cast<Eigen::Index>(k), 0) = y[k];
+  const AllanDataSummary s = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+  const std::vector<long double> ref = ReferenceAvar(y, 1.0 / rate, s.m);
+  ASSERT_EQ(s.m.size(), 11u);
+  for (size_t i = 0; i < s.m.size(); ++i)
+    EXPECT_NEAR(s.avar[0][i] / static_cast<double>(ref[i]), 1.0, 1e-12) << "m " << s.m[i];
+}
+
+TEST(AllanData, BitsDoNotDependOnThreadsOrOnTheReader) {
+  // The mapped raw file (parallel phase over blocks) and the same floats as a matrix (the block
+  // stream) give the same bits, for 1, 2 and all threads; 3 axes, dense grid, N not a multiple
+  // of the blocks.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("covprop_allan_bits_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::mt19937_64 gen(23);
+  std::normal_distribution<float> nd;
+  const int n = 150001;
+  std::vector<float> raw(3 * static_cast<size_t>(n));
+  Matrix M(n, 3);
+  float walk = 0.0f;
+  for (int i = 0; i < n; ++i) {
+    walk += 0.01f * nd(gen);
+    for (int a = 0; a < 3; ++a) M(i, a) = raw[3 * i + a] = nd(gen) * (a + 1) + (a == 2 ? walk : 0.0f);
+  }
+  std::ofstream(dir / "d.f32", std::ios::binary)
+      .write(reinterpret_cast<const char*>(raw.data()), static_cast<std::streamsize>(raw.size() * 4));
+  AllanDataOptions o;
+  o.rate = 50.0;
+  o.points_per_octave = 3;
+  o.num_threads = 1;
+  const AllanDataSummary ref = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+  ASSERT_GT(ref.m.size(), 40u);
+  for (int threads : {1, 2, 0}) {
+    o.num_threads = threads;
+    const AllanDataSummary mat = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+    const AllanDataSummary map =
+        OverlappingAllanVariance(*OpenAllanRawFloat32((dir / "d.f32").string(), 3, {"0", "1", "2"}), o);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(mat.avar[a], ref.avar[a]) << threads;
+      EXPECT_EQ(map.avar[a], ref.avar[a]) << threads;
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(AllanData, EdfLimits) {
   // m = 1 white rate noise: the N_theta - 2 second differences have lag-1 correlation -1/2,
   // so edf ~ 2 N / 3; random walk of rate: white first differences, edf ~ N.

@@ -1,10 +1,13 @@
 #include "covprop/analysis/allan_data.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <new>
+
+#include <sys/mman.h>
 
 #include <tbb/parallel_for.h>
 
@@ -101,27 +104,179 @@ std::vector<long long> Factors(const AllanDataOptions& o, long long n) {
   return m;
 }
 
-// Sum of squared second differences at factor m, in fixed chunks (the same bits whatever the
-// number of threads).
-double SecondDifferenceSum(const std::vector<double>& th, long long m) {
-  const long long terms = static_cast<long long>(th.size()) - 2 * m;
-  constexpr long long kChunk = 1 << 16;
-  const long long chunks = (terms + kChunk - 1) / kChunk;
-  std::vector<double> partial(static_cast<size_t>(chunks), 0.0);
-  tbb::parallel_for(0LL, chunks, [&](long long c) {
-    const long long lo = c * kChunk, hi = std::min(terms, lo + kChunk);
-    const double* x = th.data();
-    double s = 0.0;
-    for (long long k = lo; k < hi; ++k) {
-      const double d = x[k + 2 * m] - 2.0 * x[k + m] + x[k];
-      s += d * d;
-    }
-    partial[static_cast<size_t>(c)] = s;
-  });
-  double total = 0.0;
-  for (double p : partial) total += p;
+// The phase of each axis, theta_0 = 0, theta_{p+1} = theta_p + scale (y_p - offset), built in
+// blocks of kBlock samples: inside a block a plain double running sum from 0 (its rounding is
+// bounded by the block, not by N), added to the block's base, itself summed in long double.
+constexpr size_t kBlock = 4096;
+
+// Inside a block four segments of kBlock / 4 rows, each summed from 0 by its own chain (four
+// independent additions in flight instead of one), then joined: the same bits in both passes.
+constexpr size_t kSegments = 4, kSegment = kBlock / kSegments;
+
+// Segment sums of one block of `rows` rows of one axis: *seg the totals, and with kStore
+// w[r] = the sum of v over the rows of r's segment before r, v = scale (y - offset).
+template <bool kStore, class T>
+void SegmentSums(const T* y, size_t stride, size_t rows, double offset, double scale, double* w,
+                 double* seg) {
+  double u[kSegments] = {0.0, 0.0, 0.0, 0.0};
+  if (rows == kBlock) {
+    for (size_t i = 0; i < kSegment; ++i)
+      for (size_t q = 0; q < kSegments; ++q) {
+        const size_t r = q * kSegment + i;
+        if constexpr (kStore) w[r] = u[q];
+        u[q] += scale * (static_cast<double>(y[r * stride]) - offset);
+      }
+  } else {
+    for (size_t q = 0; q < kSegments; ++q)
+      for (size_t r = q * kSegment; r < std::min(rows, (q + 1) * kSegment); ++r) {
+        if constexpr (kStore) w[r] = u[q];
+        u[q] += scale * (static_cast<double>(y[r * stride]) - offset);
+      }
+  }
+  for (size_t q = 0; q < kSegments; ++q) seg[q] = u[q];
+}
+
+// Where each segment starts within the block (o[q]); returns the block's total.
+double SegmentStarts(const double* seg, double* o) {
+  o[0] = 0.0;
+  for (size_t q = 0; q < kSegments; ++q) o[q + 1] = o[q] + seg[q];
+  return o[kSegments];
+}
+
+// The block's total sum of v (the next block's base minus this one's).
+template <class T>
+double BlockTotal(const T* y, size_t stride, size_t rows, double offset, double scale) {
+  double seg[kSegments], o[kSegments + 1];
+  SegmentSums<false>(y, stride, rows, offset, scale, nullptr, seg);
+  return SegmentStarts(seg, o);
+}
+
+// Phase values of one block: theta[r] = base + (o[q] + w[r]) for r in [0, rows); returns the
+// block's total, as BlockTotal().
+template <class T>
+double BlockPhase(const T* y, size_t stride, size_t rows, double offset, double scale, double base,
+                  double* theta) {
+  double seg[kSegments], o[kSegments + 1];
+  SegmentSums<true>(y, stride, rows, offset, scale, theta, seg);
+  const double total = SegmentStarts(seg, o);
+  for (size_t r = 0; r < rows; ++r) theta[r] = base + (o[r / kSegment] + theta[r]);
   return total;
 }
+
+// Samples in place: axis a of row r is data[r * stride + offset[a]].
+template <class T>
+struct SampleView {
+  const T* data = nullptr;
+  size_t rows = 0, stride = 0;
+  std::vector<size_t> offset;
+};
+
+// Mean of the first samples, removed from each axis (it changes no second difference, but
+// keeps the phase small); 0 where those samples are not all finite (reported later).
+template <class T>
+std::vector<double> Offsets(const SampleView<T>& v) {
+  const size_t k = std::min<size_t>(v.rows, 4096);
+  std::vector<double> off(v.offset.size(), 0.0);
+  for (size_t a = 0; a < off.size(); ++a) {
+    double s = 0.0;
+    for (size_t r = 0; r < k; ++r) s += static_cast<double>(v.data[r * v.stride + v.offset[a]]);
+    off[a] = std::isfinite(s) && k > 0 ? s / static_cast<double>(k) : 0.0;
+  }
+  return off;
+}
+
+[[noreturn]] void ThrowNotFinite(size_t row, const std::string& axis) {
+  throw InputError("Allan data: sample " + std::to_string(row + 1) + " of axis " + axis +
+                   " is not finite");
+}
+
+// An uninitialized array of doubles in its own anonymous mapping, on transparent huge pages
+// where the kernel offers them: first-touch faults of 4 KiB pages cost more than the whole
+// computation on a virtual machine (about 1 s for 240 MB against 20 ms with 2 MiB pages).
+class PhaseArray {
+ public:
+  explicit PhaseArray(size_t n) : bytes_(std::max<size_t>(8 * n, 1)) {
+    void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+    ::madvise(p, bytes_, MADV_HUGEPAGE);
+#endif
+    data_ = static_cast<double*>(p);
+  }
+  ~PhaseArray() { ::munmap(data_, bytes_); }
+  PhaseArray(const PhaseArray&) = delete;
+  PhaseArray& operator=(const PhaseArray&) = delete;
+  double* get() const { return data_; }
+  double& operator[](size_t i) const { return data_[i]; }
+
+ private:
+  size_t bytes_;
+  double* data_ = nullptr;
+};
+
+// Phase arrays (N + 1 values per axis) of samples in place, in parallel over blocks: pass 1
+// the block totals (and the finiteness check), their long double prefix sums the bases,
+// pass 2 the phases. The bits do not depend on the number of threads.
+template <class T>
+std::vector<std::unique_ptr<PhaseArray>> PhaseInPlace(const SampleView<T>& v, double scale,
+                                                    const std::vector<std::string>& names) {
+  const size_t na = v.offset.size(), n = v.rows, blocks = (n + kBlock - 1) / kBlock;
+  const std::vector<double> off = Offsets(v);
+  std::vector<double> total(na * blocks);
+  tbb::parallel_for(size_t{0}, blocks, [&](size_t b) {
+    const size_t lo = b * kBlock, rows = std::min(kBlock, n - lo);
+    for (size_t a = 0; a < na; ++a)
+      total[a * blocks + b] =
+          BlockTotal(v.data + lo * v.stride + v.offset[a], v.stride, rows, off[a], scale);
+  });
+  for (size_t a = 0; a < na; ++a)
+    for (size_t b = 0; b < blocks; ++b)
+      if (!std::isfinite(total[a * blocks + b]))
+        for (size_t r = b * kBlock; r < n; ++r)
+          if (!std::isfinite(static_cast<double>(v.data[r * v.stride + v.offset[a]])))
+            ThrowNotFinite(r, names[a]);
+  std::vector<double> base(na * blocks);
+  for (size_t a = 0; a < na; ++a) {
+    long double s = 0.0L;
+    for (size_t b = 0; b < blocks; ++b) {
+      base[a * blocks + b] = static_cast<double>(s);
+      s += total[a * blocks + b];
+    }
+  }
+  std::vector<std::unique_ptr<PhaseArray>> theta(na);
+  for (auto& t : theta) t = std::make_unique<PhaseArray>(n + 1);
+  tbb::parallel_for(size_t{0}, blocks, [&](size_t b) {
+    const size_t lo = b * kBlock, rows = std::min(kBlock, n - lo);
+    for (size_t a = 0; a < na; ++a) {
+      const double t = BlockPhase(v.data + lo * v.stride + v.offset[a], v.stride, rows, off[a],
+                                  scale, base[a * blocks + b], theta[a]->get() + lo);
+      if (b + 1 == blocks) (*theta[a])[n] = base[a * blocks + b] + t;
+    }
+  });
+  return theta;
+}
+
+// Sum of d_k^2, d_k = w2[k] - 2 w1[k] + w0[k], k < len: eight fixed lanes (vectorizable
+// without reassociation, the same bits on every machine), added pairwise at the end.
+double SquaredSecondDifferences(const double* w0, const double* w1, const double* w2, size_t len) {
+  double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  size_t k = 0;
+  for (; k + 8 <= len; k += 8)
+    for (size_t l = 0; l < 8; ++l) {
+      const double d = w2[k + l] - 2.0 * w1[k + l] + w0[k + l];
+      acc[l] += d * d;
+    }
+  for (size_t l = 0; k < len; ++k, ++l) {
+    const double d = w2[k] - 2.0 * w1[k] + w0[k];
+    acc[l] += d * d;
+  }
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
+// Terms per chunk of k, and chunks per batch (between progress reports and cancellation
+// checks): fixed, so the partial sums and their order are the same for any thread count.
+constexpr size_t kChunk = 8192;
+constexpr size_t kBatch = 64;
 
 }  // namespace
 
@@ -136,48 +291,51 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
   out.sample_period = 1.0 / o.rate;
   const double scale = o.kind == AllanSampleKind::kRate ? out.sample_period : 1.0;
 
-  // One pass: the phase of every axis (the first samples' mean removed, which changes no
-  // second difference but keeps the phase small), compensated summation.
-  const long long hint = source.size_hint();
-  std::vector<std::vector<double>> theta(static_cast<size_t>(na));
-  for (auto& t : theta) {
-    if (hint > 0) t.reserve(static_cast<size_t>(hint) + 1);
-    t.push_back(0.0);
-  }
-  std::vector<double> offset(static_cast<size_t>(na), 0.0), sum(static_cast<size_t>(na), 0.0),
-      comp(static_cast<size_t>(na), 0.0);
-  constexpr size_t kBlock = 1 << 16;
-  std::vector<double> block(kBlock * static_cast<size_t>(na));
+  std::vector<std::unique_ptr<PhaseArray>> owned;  // phase of a mapped source
+  std::vector<std::vector<double>> acc(static_cast<size_t>(na));  // phase of a stream
+  std::vector<const double*> theta(static_cast<size_t>(na), nullptr);
   long long n = 0;
-  bool first = true;
-  for (;;) {
-    const size_t rows = source.Read(block.data(), kBlock);
-    if (rows == 0) break;
-    if (first) {
-      const size_t k = std::min<size_t>(rows, 4096);
-      for (int a = 0; a < na; ++a) {
-        double s = 0.0;
-        for (size_t r = 0; r < k; ++r) s += block[r * na + a];
-        offset[a] = std::isfinite(s) ? s / k : 0.0;
+  AllanMappedSamples mapped;
+  if (source.Mapped(&mapped)) {
+    if (mapped.offset.size() != static_cast<size_t>(na))
+      throw InputError("Allan data: the mapped source has the wrong number of axes");
+    SampleView<float> v{mapped.data, mapped.rows, mapped.stride, mapped.offset};
+    n = static_cast<long long>(v.rows);
+    if (n >= 4)
+      internal::WithThreads(o.num_threads, [&] { owned = PhaseInPlace(v, scale, out.axis_names); });
+    for (size_t a = 0; a < owned.size(); ++a) theta[a] = owned[a]->get();
+    if (o.progress) o.progress(0.1);
+  } else {
+    // A stream: blocks as they come, the same block phase on a running long double base.
+    const long long hint = source.size_hint();
+    for (auto& t : acc)
+      if (hint > 0) t.reserve(static_cast<size_t>(hint) + 1);
+    std::vector<double> block(kBlock * static_cast<size_t>(na)), offset(na, 0.0);
+    std::vector<long double> base(na, 0.0L);
+    for (bool first = true;; first = false) {
+      const size_t rows = source.Read(block.data(), kBlock);
+      if (rows == 0) break;
+      if (first) {
+        SampleView<double> v{block.data(), rows, static_cast<size_t>(na), {}};
+        for (int a = 0; a < na; ++a) v.offset.push_back(static_cast<size_t>(a));
+        offset = Offsets(v);
       }
-      first = false;
+      for (int a = 0; a < na; ++a) {
+        for (size_t r = 0; r < rows; ++r)
+          if (!std::isfinite(block[r * na + a])) ThrowNotFinite(n + r, out.axis_names[a]);
+        std::vector<double>& t = acc[a];
+        t.resize(static_cast<size_t>(n) + rows);
+        base[a] += BlockPhase(block.data() + a, static_cast<size_t>(na), rows, offset[a], scale,
+                              static_cast<double>(base[a]), t.data() + n);
+      }
+      n += static_cast<long long>(rows);
+      if (o.progress && hint > 0) o.progress(0.5 * std::min(1.0, static_cast<double>(n) / hint));
+      if (CancellationRequested()) break;
     }
-    for (size_t r = 0; r < rows; ++r)
-      for (int a = 0; a < na; ++a) {
-        const double y = block[r * na + a];
-        if (!std::isfinite(y))
-          throw InputError("Allan data: sample " + std::to_string(n + r + 1) + " of axis " +
-                           out.axis_names[a] + " is not finite");
-        // Kahan summation of scale (y - offset).
-        const double v = scale * (y - offset[a]) - comp[a];
-        const double t = sum[a] + v;
-        comp[a] = (t - sum[a]) - v;
-        sum[a] = t;
-        theta[a].push_back(t);
-      }
-    n += static_cast<long long>(rows);
-    if (o.progress && hint > 0) o.progress(0.5 * std::min(1.0, static_cast<double>(n) / hint));
-    if (CancellationRequested()) break;
+    for (int a = 0; a < na; ++a) {
+      acc[a].push_back(static_cast<double>(base[a]));
+      theta[a] = acc[a].data();
+    }
   }
   out.samples = n;
   if (CancellationRequested()) {
@@ -191,27 +349,48 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
   const size_t nt = out.m.size();
   for (long long m : out.m) out.tau.push_back(static_cast<double>(m) * out.sample_period);
   out.avar.assign(na, std::vector<double>(nt));
-  std::atomic<long long> done{0};
-  const long long work = static_cast<long long>(na * nt);
+  // Chunks of k: every axis and every tau of a chunk at once, so the phase around k streams
+  // through the cache once per chunk (for m below the chunk the three windows overlap).
+  const size_t np = static_cast<size_t>(n) + 1;
+  std::vector<size_t> terms(nt);
+  for (size_t i = 0; i < nt; ++i) terms[i] = np - 2 * static_cast<size_t>(out.m[i]);
+  const size_t chunks = (terms[0] + kChunk - 1) / kChunk;  // m[0] is the smallest
+  std::vector<long double> sums(na * nt, 0.0L);
+  std::vector<double> partial(kBatch * na * nt);
   bool cancelled = false;
   internal::WithThreads(o.num_threads, [&] {
-    for (int a = 0; a < na && !cancelled; ++a)
-      for (size_t i = 0; i < nt; ++i) {
-        if (CancellationRequested()) {
-          cancelled = true;
-          break;
-        }
-        const long long m = out.m[i];
-        const double terms = static_cast<double>(static_cast<long long>(theta[a].size()) - 2 * m);
-        out.avar[a][i] = SecondDifferenceSum(theta[a], m) / (2.0 * out.tau[i] * out.tau[i] * terms);
-        if (o.progress) o.progress(0.5 + 0.5 * static_cast<double>(++done) / work);
+    for (size_t c0 = 0; c0 < chunks; c0 += kBatch) {
+      if (CancellationRequested()) {
+        cancelled = true;
+        return;
       }
+      const size_t c1 = std::min(chunks, c0 + kBatch);
+      tbb::parallel_for(c0, c1, [&](size_t c) {
+        double* part = partial.data() + (c - c0) * na * nt;
+        const size_t k0 = c * kChunk;
+        for (int a = 0; a < na; ++a) {
+          const double* th = theta[a];
+          for (size_t i = 0; i < nt; ++i) {
+            const size_t m = static_cast<size_t>(out.m[i]);
+            const size_t len = k0 < terms[i] ? std::min(kChunk, terms[i] - k0) : 0;
+            part[a * nt + i] = SquaredSecondDifferences(th + k0, th + k0 + m, th + k0 + 2 * m, len);
+          }
+        }
+      });
+      for (size_t c = c0; c < c1; ++c)
+        for (size_t j = 0; j < na * nt; ++j) sums[j] += partial[(c - c0) * na * nt + j];
+      if (o.progress) o.progress(0.1 + 0.9 * static_cast<double>(c1) / chunks);
+    }
   });
   if (cancelled) {
     out.status = Status::kCancelled;
     out.message = "cancelled (interrupt)";
     return out;
   }
+  for (int a = 0; a < na; ++a)
+    for (size_t i = 0; i < nt; ++i)
+      out.avar[a][i] = static_cast<double>(sums[a * nt + i]) /
+                       (2.0 * out.tau[i] * out.tau[i] * static_cast<double>(terms[i]));
   // Confidence intervals from the local slope.
   out.lower.assign(na, std::vector<double>(nt));
   out.upper = out.lower;

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <charconv>
 #include <cstring>
 #include <fstream>
@@ -199,6 +200,21 @@ class RawSource : public AllanDataSource {
   int num_axes() const override { return static_cast<int>(cols_.size()); }
   std::vector<std::string> axis_names() const override { return names_; }
   long long size_hint() const override { return static_cast<long long>(rows_); }
+  // In place only where the file's byte order is the host's (float32 is 4-byte aligned in a
+  // page-aligned mapping); elsewhere Read() assembles the bytes.
+  bool Mapped(AllanMappedSamples* view) const override {
+    if constexpr (std::endian::native != std::endian::little) {
+      (void)view;
+      return false;
+    } else {
+      if (!data_) return false;
+      view->data = reinterpret_cast<const float*>(data_);
+      view->rows = rows_;
+      view->stride = static_cast<size_t>(count_);
+      view->offset.assign(cols_.begin(), cols_.end());
+      return true;
+    }
+  }
   size_t Read(double* out, size_t max_rows) override {
     const size_t rows = std::min(max_rows, rows_ - next_);
     for (size_t r = 0; r < rows; ++r) {

@@ -4,7 +4,9 @@
 /// y_k or increment samples (y integrated over each sample) at a known sample rate, up to 6
 /// axes, read block by block from a CSV file, a raw little-endian float32 file (memory
 /// mapped) or a matrix. Per axis the phase \f$\theta_k\f$ (cumulative sum, compensated) is the
-/// one array of doubles held; each tau = m tau0 costs O(N):
+/// one array of doubles held (built in blocks: a double sum inside each block of 4096 samples on
+/// a long double running base, so rounding does not grow with N); each tau = m tau0 costs O(N),
+/// all tau of a chunk of k at once (the phase streams through the cache once per chunk):
 /// \f[ \sigma^2(\tau) = \frac{1}{2\tau^2 (N_\theta - 2m)} \sum_{k=0}^{N_\theta - 2m - 1}
 ///     (\theta_{k+2m} - 2\theta_{k+m} + \theta_k)^2, \quad N_\theta = N + 1. \f]
 /// Confidence intervals: chi-square with the equivalent degrees of freedom of Howe, Allan and
@@ -27,11 +29,26 @@ enum class AllanSampleKind { kRate, kIncrement };
 const char* ToString(AllanSampleKind kind);  ///< "rate", "increment"
 bool FromString(const std::string& text, AllanSampleKind* kind);
 
+/// Samples readable in place (the mapped raw float32 file): sample (row r, axis a) is
+/// `data[r * stride + offset[a]]`, native float32.
+struct AllanMappedSamples {
+  const float* data = nullptr;
+  size_t rows = 0;
+  size_t stride = 0;
+  std::vector<size_t> offset;
+};
+
 /// Sample columns read block by block. Read() fills up to max_rows rows of num_axes() values
 /// (row-major) and returns the rows read, 0 at the end; InputError for malformed data.
 class AllanDataSource {
  public:
   virtual ~AllanDataSource() = default;
+  /// True, with *view filled, when the samples can be read in place (random access, no copy);
+  /// then OverlappingAllanVariance() builds the phase in parallel from the mapping.
+  virtual bool Mapped(AllanMappedSamples* view) const {
+    (void)view;
+    return false;
+  }
   virtual int num_axes() const = 0;
   virtual std::vector<std::string> axis_names() const = 0;
   /// Rows expected in all (exact for raw and matrix sources, an estimate for CSV), -1 unknown.
@@ -63,7 +80,7 @@ struct AllanDataOptions {
   /// Largest m of the default grid as a fraction of N, in (0, 0.5].
   double max_fraction = 0.25;
   double confidence = 0.683;                 ///< two-sided level of the bounds, in (0, 1)
-  int num_threads = 0;                       ///< threads over tau (results do not depend on it)
+  int num_threads = 0;                       ///< threads (results are bitwise independent of it)
   /// Called now and then with the fraction of the work done, in [0, 1].
   std::function<void(double)> progress;
   bool IsValid(std::string* error) const;
