@@ -3,11 +3,15 @@
 /// samples, octave grid, against one sequential read of the same file in the same run (the
 /// baseline; the goal is at most 4x it). The file has COVPROP_ALLAN_BENCH_SAMPLES rows (default
 /// 1e8, 1.2 GB; use 1e6 to 1e7 for a quick run) and is written once to the temporary directory
-/// (COVPROP_ALLAN_BENCH_DIR overrides it) and removed at exit. Both timings see the file in the
-/// page cache after the first iteration.
+/// (COVPROP_ALLAN_BENCH_DIR overrides it) and removed at exit. Cached runs see the file in the
+/// page cache; cold runs (cold:1, root only) empty it before the read and before the Allan
+/// variance, so each reads the file from the disk once.
 
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -70,49 +74,73 @@ const AllanFile& File() {
   return file;
 }
 
-// Baseline: one sequential read of the whole file in 4 MiB blocks.
-void BM_AllanSequentialRead(benchmark::State& state) {
-  const AllanFile& f = File();
+// Baseline: one sequential read of the whole file in 4 MiB blocks; seconds.
+double SequentialRead(const std::string& path) {
   std::vector<char> buf(4 << 20);
-  for (auto _ : state) {
-    std::FILE* fp = std::fopen(f.path().c_str(), "rb");
-    if (!fp) {
-      state.SkipWithError("cannot open the benchmark file");
-      return;
-    }
-    size_t total = 0, got;
-    unsigned char x = 0;
-    while ((got = std::fread(buf.data(), 1, buf.size(), fp)) > 0) {
-      total += got;
-      x ^= static_cast<unsigned char>(buf[got - 1]);
-    }
-    std::fclose(fp);
-    benchmark::DoNotOptimize(x);
-    benchmark::DoNotOptimize(total);
-  }
-  state.counters["rows"] = static_cast<double>(f.rows());
-  state.SetBytesProcessed(state.iterations() * f.rows() * 3 * 4);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::FILE* fp = std::fopen(path.c_str(), "rb");
+  if (!fp) return -1.0;
+  size_t got;
+  unsigned char x = 0;
+  while ((got = std::fread(buf.data(), 1, buf.size(), fp)) > 0)
+    x ^= static_cast<unsigned char>(buf[got - 1]);
+  std::fclose(fp);
+  benchmark::DoNotOptimize(x);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// The overlapping Allan variance of the 3 axes on the octave grid (memory-mapped reader).
+// Empties the page cache (root only); false where that is not allowed.
+bool DropCaches() {
+  ::sync();
+  std::FILE* f = std::fopen("/proc/sys/vm/drop_caches", "w");
+  if (!f) return false;
+  const bool ok = std::fputs("3\n", f) >= 0;
+  return std::fclose(f) == 0 && ok;
+}
+
+// The overlapping Allan variance of the 3 axes on the octave grid (memory-mapped reader),
+// each iteration against one sequential read of the same file just before it: counters
+// read_ms, allan_ms and ratio (of the last iteration). Arg 0: threads (0 = all); arg 1: 1 =
+// cold, the page cache emptied before the read and again before the Allan variance.
 void BM_AllanOverlapping3Axes(benchmark::State& state) {
   const AllanFile& f = File();
   AllanDataOptions o;
   o.rate = 100.0;
   o.num_threads = static_cast<int>(state.range(0));
+  const bool cold = state.range(1) != 0;
   size_t points = 0;
+  double read = 0.0, allan = 0.0;
   for (auto _ : state) {
+    if (cold && !DropCaches()) {
+      state.SkipWithError("cold run: /proc/sys/vm/drop_caches is not writable");
+      return;
+    }
+    read = SequentialRead(f.path());
+    if (read < 0.0) {
+      state.SkipWithError("cannot open the benchmark file");
+      return;
+    }
+    if (cold) DropCaches();
+    const auto t0 = std::chrono::steady_clock::now();
     const AllanDataSummary s = OverlappingAllanVariance(*OpenAllanRawFloat32(f.path(), 3), o);
+    allan = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     points = s.tau.size();
     benchmark::DoNotOptimize(s.avar.data());
+    state.SetIterationTime(allan);
   }
   state.counters["rows"] = static_cast<double>(f.rows());
   state.counters["taus"] = static_cast<double>(points);
+  state.counters["read_ms"] = 1e3 * read;
+  state.counters["allan_ms"] = 1e3 * allan;
+  state.counters["ratio"] = allan / read;
   state.SetBytesProcessed(state.iterations() * f.rows() * 3 * 4);
 }
 
-BENCHMARK(BM_AllanSequentialRead)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_AllanOverlapping3Axes)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_AllanOverlapping3Axes)
+    ->ArgsProduct({{1, 0}, {0, 1}})
+    ->ArgNames({"threads", "cold"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime();
 
 }  // namespace
 }  // namespace covprop::bench

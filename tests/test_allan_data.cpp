@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -225,6 +226,7 @@ TEST(AllanData, EdfLimits) {
   EXPECT_NEAR(AllanEdf(0, 1000001, 1) / (2.0e6 / 3.0), 1.0, 1e-5);
   EXPECT_NEAR(AllanEdf(-2, 1000001, 1) / 1e6, 1.0, 1e-5);
   EXPECT_NEAR(AllanEdf(-1, 1000001, 1000) / (5e6 / 4000.0), 1.0, 1e-2);
+  EXPECT_NEAR(AllanEdf(-1, 1000001, 1) / (2e6 / 2.3), 1.0, 1e-5);  // 2 (N-2)^2 / (2.3 N - 4.9)
   EXPECT_THROW(AllanEdf(3, 100, 1), InputError);
   EXPECT_THROW(AllanEdf(0, 10, 5), InputError);
   EXPECT_EQ(AllanAlphaFromSlope(-1.0), 0);
@@ -238,17 +240,35 @@ TEST(AllanData, EdfLimits) {
 }
 
 // Exact EDF 2 E[A]^2 / Var A of the overlapping estimator A = mean of z_j^2 over the M = N - 2m
-// Gaussian second differences z_j = sum_p c_p w_{j+p} of unit white w: with r(k) the kernel's
-// autocorrelation, EDF = M^2 r(0)^2 / sum_{|k|<M} (M - |k|) r(k)^2. White rate noise: c = (-1 x m,
-// +1 x m) acting on the rates; random walk of rate: the rates' increments w, c_p = min(p, 2m - p).
+// Gaussian second differences z_j = sum_p c_p w_{j+p}: with R(k) = Cov(z_j, z_{j+k}),
+// EDF = M^2 R(0)^2 / sum_{|k|<M} (M - |k|) R(k)^2. The w are unit white noise, or the increments
+// of discrete flicker noise (Kasdin and Walter's (1 - z^-1)^(-1/2) filter of white noise: its
+// increments (1 - z^-1)^(1/2) w have the autocovariance gamma(h) = -4 / (pi (4 h^2 - 1))), so
+// that R(k) = sum_s a(s) gamma(k + s) with a the kernel's autocorrelation. Kernels: the rates
+// themselves (white rate, or flicker phase when w are the phase increments): c = (-1 x m,
+// +1 x m); the rates' increments (random walk of rate, or flicker rate when they are flicker
+// increments): c_p = min(p, 2m - p), p = 0 .. 2m.
 double ExactEdf(int alpha, long long n_phase, int m) {
-  std::vector<double> c(2 * m);
-  for (int p = 0; p < 2 * m; ++p) c[p] = alpha == 0 ? (p < m ? -1.0 : 1.0) : std::min(p, 2 * m - p);
-  const long long M = n_phase - 2 * m;
+  const bool rate_increments = alpha == -2 || alpha == -1, flicker = alpha == 1 || alpha == -1;
+  std::vector<double> c;
+  if (rate_increments)
+    for (int p = 0; p <= 2 * m; ++p) c.push_back(std::min(p, 2 * m - p));
+  else
+    for (int p = 0; p < 2 * m; ++p) c.push_back(p < m ? -1.0 : 1.0);
+  const long long L = static_cast<long long>(c.size()), M = n_phase - 2 * m;
+  std::vector<double> a(L);
+  for (long long s = 0; s < L; ++s)
+    for (long long p = 0; p + s < L; ++p) a[s] += c[p] * c[p + s];
+  auto gamma = [](long long h) { return -4.0 / (std::numbers::pi * (4.0 * static_cast<double>(h) * h - 1.0)); };
   double num = 0.0, den = 0.0;
-  for (int k = 0; k < 2 * m && k < M; ++k) {
+  for (long long k = 0; k < M; ++k) {
     double r = 0.0;
-    for (int p = 0; p + k < 2 * m; ++p) r += c[p] * c[p + k];
+    if (!flicker) {
+      if (k >= L) break;  // R(k) = 0 beyond the kernel
+      r = a[k];
+    } else {
+      for (long long s = -(L - 1); s <= L - 1; ++s) r += a[std::llabs(s)] * gamma(k + s);
+    }
     if (k == 0) num = static_cast<double>(M) * M * r * r;
     den += (k == 0 ? 1.0 : 2.0) * static_cast<double>(M - k) * r * r;
   }
@@ -268,6 +288,24 @@ TEST(AllanData, EdfAgainstTheExactGaussianValue) {
     }
   EXPECT_NEAR(ExactEdf(-2, 1000001, 500) * 500 / 1e6, 1.0 / 1.079, 2e-3);
   EXPECT_NEAR(ExactEdf(0, 1000001, 500) * 500 / 1e6, 1.5, 2e-3);
+}
+
+TEST(AllanData, FlickerEdfAgainstTheExactGaussianValue) {
+  // Flicker rate (bias instability, alpha = -1): the simple formula is 0 to 8 % above the exact
+  // value for N >= 5 m (m = 1: 2 (N-2)^2 / (2.3 N - 4.9), 7 % high; large N / m: 5 N / (4 m)
+  // against the exact N / (0.86 m)).
+  for (long long n : {1001LL, 10001LL})
+    for (int m : {1, 2, 4, 8, 16, 64, 200}) {
+      if (n < 5 * m) continue;
+      const double r = AllanEdf(-1, n, m) / ExactEdf(-1, n, m);
+      EXPECT_GT(r, 0.94) << n << " " << m;
+      EXPECT_LT(r, 1.08) << n << " " << m;
+    }
+  EXPECT_NEAR(ExactEdf(-1, 10001, 1) / 10000.0, 0.81, 0.01);
+  // Flicker phase (alpha = +1, which the slope classifier never picks for rate data): within
+  // 10 % for m <= 4 only; above, the formula overstates the EDF of Kasdin's discrete flicker
+  // phase, 1.2x at N = 1e4, m = 8 and 1.8x at m = 200.
+  for (int m : {1, 2, 4}) EXPECT_NEAR(AllanEdf(1, 10001, m) / ExactEdf(1, 10001, m), 1.0, 0.1) << m;
 }
 
 TEST(AllanData, BadOptionsAndTooFewSamples) {

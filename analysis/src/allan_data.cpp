@@ -57,7 +57,8 @@ double AllanEdf(int alpha, long long n_phase, long long m) {
       return (3.0 * (N - 1.0) / (2.0 * M) - 2.0 * (N - 2.0) / N) * 4.0 * M * M /
              (4.0 * M * M + 5.0);
     case -1:  // flicker rate
-      return m == 1 ? 2.0 * (N - 2.0) / (2.3 * N - 4.9) : 5.0 * N * N / (4.0 * M * (N + 3.0 * M));
+      return m == 1 ? 2.0 * (N - 2.0) * (N - 2.0) / (2.3 * N - 4.9)
+                    : 5.0 * N * N / (4.0 * M * (N + 3.0 * M));
     case -2:  // random walk of rate
       return (N - 2.0) / M * ((N - 1.0) * (N - 1.0) - 3.0 * M * (N - 1.0) + 4.0 * M * M) /
              ((N - 3.0) * (N - 3.0));

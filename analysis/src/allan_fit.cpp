@@ -114,6 +114,10 @@ bool AllanFitOptions::IsValid(std::string* error) const {
     if (error) *error = "max_iterations must be >= 1";
     return false;
   }
+  if (!(std::isfinite(interval_z) && interval_z >= 0.0)) {
+    if (error) *error = "interval_z must be finite and >= 0";
+    return false;
+  }
   return true;
 }
 
@@ -236,12 +240,12 @@ struct LmResult {
   bool converged = false;
 };
 
-// Levenberg–Marquardt on the free log-parameters from u.
+// Levenberg–Marquardt on the free log-parameters from u (all but the zero ones and `fixed`).
 LmResult Minimize(const Problem& p, const Eigen::VectorXd& u0, const std::vector<bool>& zero,
-                  int max_iterations) {
+                  int max_iterations, Eigen::Index fixed = -1) {
   std::vector<Eigen::Index> free;
   for (Eigen::Index j = 0; j < u0.size(); ++j)
-    if (!zero[j]) free.push_back(j);
+    if (!zero[j] && j != fixed) free.push_back(j);
   LmResult out;
   out.u = u0;
   Eigen::VectorXd r = Residuals(p, out.u, zero);
@@ -275,6 +279,67 @@ LmResult Minimize(const Problem& p, const Eigen::VectorXd& u0, const std::vector
     if (out.converged) break;
   }
   return out;
+}
+
+// ln of the amplitude (q, sigma, Q or R) at which `term` alone equals the data at some tau.
+double ReferenceLogAmplitude(const Problem& p, const AllanTerm& term) {
+  AllanTerm unit{term.kind, {1.0}, {}};
+  if (term.kind == K::kGaussMarkov) unit.value = {1.0, term.value.at(1) > 0.0 ? term.value[1] : 1.0};
+  double amp = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < p.tau.size(); ++i) amp = std::min(amp, p.avar[i] / TermVariance(unit, p.tau[i]));
+  const bool sq = term.kind != K::kWhite && term.kind != K::kRateRandomWalk;
+  return std::log(sq ? std::sqrt(amp) : amp);
+}
+
+// Profile-likelihood interval of log-parameter j: where the cost minimized over the other
+// parameters, with u(j) held, reaches `level`. The parameter's term is switched on (a term the
+// fit left out is profiled from zero amplitude). Each side: doubling steps out of the fit
+// until the level is crossed, then bisection in the log; a side that stays below the level
+// for 30 e-folds is open (amplitude 0 or +inf).
+void ProfileInterval(const Problem& p, const Eigen::VectorXd& u_hat, std::vector<bool> zero,
+                     Eigen::Index j, Eigen::Index term_first, int term_count, double level,
+                     double step, int max_iterations, bool open_below, double* lo, double* hi) {
+  for (int k = 0; k < term_count; ++k) zero[term_first + k] = false;
+  if (open_below) *lo = 0.0;
+  constexpr double kSpan = 30.0;
+  auto cost = [&](double x, Eigen::VectorXd* warm) {
+    Eigen::VectorXd u = *warm;
+    u(j) = x;
+    const LmResult r = Minimize(p, u, zero, max_iterations, j);
+    if (std::isfinite(r.cost)) *warm = r.u;
+    return r.cost;
+  };
+  for (int side = open_below ? 1 : -1; side <= 1; side += 2) {
+    Eigen::VectorXd warm = u_hat;
+    double inside = u_hat(j), d = std::isfinite(step) ? std::max(step, 0.05) : 0.5, outside = NAN;
+    while (std::abs(inside + side * d - u_hat(j)) <= kSpan) {
+      const double x = inside + side * d;
+      const double cx = cost(x, &warm);
+      if (cx > level) {
+        outside = x;
+        break;
+      }
+      inside = x;
+      d *= 2.0;
+    }
+    double bound;
+    if (std::isnan(outside)) {
+      bound = side < 0 ? 0.0 : std::numeric_limits<double>::infinity();
+    } else {
+      for (int it = 0; it < 14; ++it) {
+        const double mid = 0.5 * (inside + outside);
+        Eigen::VectorXd w = warm;
+        if (cost(mid, &w) > level) {
+          outside = mid;
+        } else {
+          inside = mid;
+          warm = w;
+        }
+      }
+      bound = std::exp(0.5 * (inside + outside));
+    }
+    (side < 0 ? *lo : *hi) = bound;
+  }
 }
 
 }  // namespace
@@ -409,6 +474,35 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
       out.warnings.push_back(std::string("term '") + ToString(out.terms[t].kind) +
                              "' is not resolved by the data (fitted 0)");
     }
+  }
+  // Profile-likelihood intervals (the linearized sd misstates a skewed or barely resolved
+  // parameter, and says nothing about one fitted 0).
+  const double level =
+      cost + options.interval_z * options.interval_z *
+                 (options.scale_by_chi2 && out.dof > 0 ? std::max(1.0, out.reduced_chi2) : 1.0);
+  for (size_t t = 0, j = 0; t < out.terms.size(); ++t) {
+    const int count = ParameterCount(out.terms[t].kind);
+    for (int k = 0; k < count; ++k) {
+      double lo = NAN, hi = NAN;
+      if (options.interval_z > 0.0) {
+        const auto it = std::find(free.begin(), free.end(), static_cast<Eigen::Index>(j + k));
+        const double sd = it != free.end() && resolved[it - free.begin()]
+                              ? std::sqrt(C(it - free.begin(), it - free.begin()))
+                              : 1.0;
+        // An amplitude fitted 0 or driven towards it: profiled from 1e-4 of the amplitude at
+        // which the term alone would reach the data somewhere.
+        Eigen::VectorXd start = u;
+        const bool vanishing = k == 0 && (zero[j] || it == free.end() || !resolved[it - free.begin()]);
+        if (vanishing)
+          start(j) = ReferenceLogAmplitude(p, out.terms[t]) - 9.0;
+        ProfileInterval(p, start, zero, static_cast<Eigen::Index>(j + k),
+                        static_cast<Eigen::Index>(j), count, level, 0.5 * sd,
+                        options.max_iterations, vanishing, &lo, &hi);
+      }
+      out.terms[t].lower.push_back(lo);
+      out.terms[t].upper.push_back(hi);
+    }
+    j += count;
   }
   size_t inside = 0;
   for (size_t i = 0; i < data.tau.size(); ++i) {

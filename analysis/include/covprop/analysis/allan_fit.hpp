@@ -30,7 +30,11 @@ struct AllanDataSummary;
 struct AllanTerm {
   enum class Kind { kWhite, kGaussMarkov, kRateRandomWalk, kQuantization, kRamp } kind;
   std::vector<double> value;        ///< white/rrw: {q}; gm: {sigma, tau_c}; quant: {Q}; ramp: {R}
-  std::vector<double> uncertainty;  ///< standard uncertainties of `value`
+  std::vector<double> uncertainty;  ///< standard uncertainties of `value` (linearized)
+  /// Profile-likelihood interval of each value at AllanFitOptions::interval_z (FitAllanModel
+  /// only; empty otherwise): lower 0 where the data allow the term to vanish (a one-sided upper
+  /// bound), upper +inf where they bound it from below only.
+  std::vector<double> lower, upper;
 };
 
 /// The Allan variance of a sum of independent terms at tau (closed forms above).
@@ -57,6 +61,10 @@ struct AllanFitOptions {
   /// Generalized least squares with the correlation between the tau points of the fitted
   /// model's estimates (AllanEstimateCovariance(); needs the data's samples and tau0).
   bool correlated = true;
+  /// Profile-likelihood intervals where chi^2 (scaled as the covariance) rises by interval_z^2
+  /// over its minimum, the others refitted: 3 = the 99.73 % level of a Gaussian parameter;
+  /// 0 = none. Finite, >= 0.
+  double interval_z = 3.0;
   bool IsValid(std::string* error) const;
 };
 
