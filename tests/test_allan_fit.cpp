@@ -48,9 +48,9 @@ TEST(AllanFit, ClosedFormsEqualTheTheoryOfTheFittedModel) {
   EXPECT_DOUBLE_EQ(AllanModelVariance({{K::kQuantization, {2e-6}, {}}}, 0.1), 3.0 * 4e-12 / 0.01);
 }
 
-AllanDataSummary Simulated(std::uint64_t seed) {
+AllanDataSummary Simulated(std::uint64_t seed, const std::vector<AllanTerm>& truth = Truth()) {
   Matrix P0;
-  const LinearModel m = FittedAllanModel(Truth(), "y", &P0);
+  const LinearModel m = FittedAllanModel(truth, "y", &P0);
   const double dt = 0.01;
   const long long steps = 3 * 3600 * 100;
   const Matrix inc = PhaseIncrements(m, P0, m.H.row(0).transpose(), m.R(0, 0), dt, steps, seed, 0);
@@ -79,10 +79,39 @@ TEST(AllanFit, RecoversKnownParameters) {
             << "seed " << seed << " " << ToString(truth[t].kind) << " " << got;
         EXPECT_NEAR(got, truth[t].value[k], 3.0 * sd)
             << "seed " << seed << " term " << ToString(truth[t].kind) << " parameter " << k;
+        // The 3-sigma profile-likelihood interval holds the fit and the truth; for the white
+        // noise (ln AVAR linear in ln q) it is the linearized exp(+-3 sd/q) to a few %.
+        const double lo = fit.terms[t].lower[k], hi = fit.terms[t].upper[k];
+        EXPECT_LT(lo, got);
+        EXPECT_GT(hi, got);
+        EXPECT_LE(lo, truth[t].value[k]) << "seed " << seed << " " << ToString(truth[t].kind);
+        EXPECT_GE(hi, truth[t].value[k]) << "seed " << seed << " " << ToString(truth[t].kind);
+        if (truth[t].kind == K::kWhite) {
+          EXPECT_NEAR(std::log(hi / got), 3.0 * sd / got, 0.05 * 3.0 * sd / got);
+          EXPECT_NEAR(std::log(got / lo), 3.0 * sd / got, 0.05 * 3.0 * sd / got);
+        }
       }
     EXPECT_LT(fit.reduced_chi2, 3.0);  // generalized least squares: about 1
     EXPECT_GT(fit.inside_fraction, 0.5);
   }
+}
+
+TEST(AllanFit, ATermTheDataDoNotHoldGetsAOneSidedBound) {
+  // White noise and a Gauss–Markov drift, no rate random walk, fitted with the gyro preset:
+  // the rate random walk's interval starts at 0 (the truth) and ends where it would show in the
+  // last octaves, within a factor 30 of the data's Allan variance at the largest tau.
+  const std::vector<AllanTerm> truth = {Truth()[0], Truth()[1]};
+  const AllanDataSummary data = Simulated(7, truth);
+  const AllanFitSummary fit = FitAllanModel(data, 0, ParseAllanModelKind("gyro"));
+  ASSERT_EQ(fit.status, Status::kSuccess) << fit.message;
+  const AllanTerm& rrw = fit.terms.at(2);
+  ASSERT_EQ(rrw.kind, K::kRateRandomWalk);
+  EXPECT_EQ(rrw.lower.at(0), 0.0);
+  ASSERT_TRUE(std::isfinite(rrw.upper.at(0)));
+  const double shown = rrw.upper[0] * data.tau.back() / 3.0, avar = data.avar[0].back();
+  EXPECT_GT(shown, avar / 30.0);
+  EXPECT_LT(shown, avar * 30.0);
+  EXPECT_NE(FittedAllanModelYaml(fit, "g", "rad/s").find("[0, "), std::string::npos);
 }
 
 // Exact relative covariance of overlapping estimates at factors ma, mb from N samples of white

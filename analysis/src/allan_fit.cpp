@@ -305,7 +305,7 @@ void ProfileInterval(const Problem& p, const Eigen::VectorXd& u_hat, std::vector
   auto cost = [&](double x, Eigen::VectorXd* warm) {
     Eigen::VectorXd u = *warm;
     u(j) = x;
-    const LmResult r = Minimize(p, u, zero, max_iterations, j);
+    const LmResult r = Minimize(p, u, zero, std::min(max_iterations, 40), j);
     if (std::isfinite(r.cost)) *warm = r.u;
     return r.cost;
   };
@@ -326,7 +326,7 @@ void ProfileInterval(const Problem& p, const Eigen::VectorXd& u_hat, std::vector
     if (std::isnan(outside)) {
       bound = side < 0 ? 0.0 : std::numeric_limits<double>::infinity();
     } else {
-      for (int it = 0; it < 14; ++it) {
+      for (int it = 0; it < 10; ++it) {  // the bound to ~1 % of the last step
         const double mid = 0.5 * (inside + outside);
         Eigen::VectorXd w = warm;
         if (cost(mid, &w) > level) {
@@ -477,6 +477,7 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
   }
   // Profile-likelihood intervals (the linearized sd misstates a skewed or barely resolved
   // parameter, and says nothing about one fitted 0).
+  out.interval_z = options.interval_z;
   const double level =
       cost + options.interval_z * options.interval_z *
                  (options.scale_by_chi2 && out.dof > 0 ? std::max(1.0, out.reduced_chi2) : 1.0);

@@ -80,13 +80,25 @@ LinearModel FittedAllanModel(const std::vector<AllanTerm>& terms, const std::str
   return m;
 }
 
+namespace {
+
+// " [lower, upper]" of parameter k where the fit computed it.
+std::string Range(const AllanTerm& t, size_t k) {
+  if (k >= t.lower.size() || k >= t.upper.size() || std::isnan(t.lower[k])) return "";
+  return " [" + Num(t.lower[k]) + ", " + Num(t.upper[k]) + "]";
+}
+
+}  // namespace
+
 std::string FittedAllanModelYaml(const AllanFitSummary& fit, const std::string& name,
                                  const std::string& unit) {
   const bool gyro = unit == "rad/s";
   std::ostringstream y;
   y << "# Fitted by covprop allan (" << fit.method << "), reduced chi^2 " << Num(fit.reduced_chi2)
     << ", " << Num(100.0 * fit.inside_fraction) << " % of the points inside their band.\n"
-    << "# Values SI (output unit " << unit << "); +- standard uncertainties in the comments.\n"
+    << "# Values SI (output unit " << unit << "); +- standard uncertainties in the comments, and\n"
+    << "# profile-likelihood intervals [lower, upper] where chi^2 rises by " << Num(fit.interval_z)
+    << "^2.\n"
     << "name: " << name << "\nblocks:\n";
   std::string adds;
   int gm = 0;
@@ -94,14 +106,14 @@ std::string FittedAllanModelYaml(const AllanFitSummary& fit, const std::string& 
     const double v = t.value.at(0), dv = t.uncertainty.empty() ? NAN : t.uncertainty[0];
     std::string block;
     if (!(v > 0.0) && t.kind != AllanTerm::Kind::kQuantization) {
-      y << "  # term " << ToString(t.kind) << " fitted 0: left out\n";
+      y << "  # term " << ToString(t.kind) << " fitted 0: left out" << Range(t, 0) << "\n";
       continue;
     }
     switch (t.kind) {
       case AllanTerm::Kind::kWhite:
         block = "white";
         y << "  - name: white\n    type: white_noise\n    q: " << Num(v) << "    # (" << unit
-          << ")^2 s +- " << Num(dv) << "; "
+          << ")^2 s +- " << Num(dv) << Range(t, 0) << "; "
           << (gyro ? "ARW " + Num(std::sqrt(v) * 180.0 / units::kPi * 60.0) + " deg/sqrt(h)"
                    : "VRW " + Num(std::sqrt(v) * 60.0) + " (m/s)/sqrt(h)")
           << "\n";
@@ -109,23 +121,23 @@ std::string FittedAllanModelYaml(const AllanFitSummary& fit, const std::string& 
       case AllanTerm::Kind::kGaussMarkov:
         block = ++gm == 1 ? "gm" : "gm" + std::to_string(gm);
         y << "  - name: " << block << "\n    type: gauss_markov\n    sigma: " << Num(v) << "    # "
-          << unit << " +- " << Num(dv)
+          << unit << " +- " << Num(dv) << Range(t, 0)
           << (gyro ? "; " + Num(v * 180.0 / units::kPi * 3600.0) + " deg/h" : "") << "\n    tau: "
-          << Num(t.value.at(1)) << "    # s +- " << Num(t.uncertainty.size() > 1 ? t.uncertainty[1] : NAN)
+          << Num(t.value.at(1)) << "    # s +- " << Num(t.uncertainty.size() > 1 ? t.uncertainty[1] : NAN) << Range(t, 1)
           << "\n";
         break;
       case AllanTerm::Kind::kRateRandomWalk:
         block = "rrw";
         y << "  - name: rrw\n    type: random_walk\n    q: " << Num(v) << "    # (" << unit
-          << ")^2 / s +- " << Num(dv) << "\n";
+          << ")^2 / s +- " << Num(dv) << Range(t, 0) << "\n";
         break;
       case AllanTerm::Kind::kRamp:
         block = "ramp";
         y << "  - name: ramp\n    type: random_ramp\n    sigma_rate0: " << Num(v) << "    # "
-          << unit << "/s +- " << Num(dv) << "\n";
+          << unit << "/s +- " << Num(dv) << Range(t, 0) << "\n";
         break;
       case AllanTerm::Kind::kQuantization:
-        y << "  # quantization Q = " << Num(v) << " +- " << Num(dv) << " (" << unit
+        y << "  # quantization Q = " << Num(v) << " +- " << Num(dv) << Range(t, 0) << " (" << unit
           << ") s: no linear model, not in the blocks\n";
         continue;
     }

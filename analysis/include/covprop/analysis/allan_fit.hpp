@@ -75,7 +75,8 @@ struct AllanFitSummary {
   std::string method = "weighted-log-least-squares";
   double seconds = 0.0;
   std::vector<std::string> warnings;
-  std::vector<AllanTerm> terms;      ///< fitted parameters and uncertainties
+  std::vector<AllanTerm> terms;      ///< fitted parameters, uncertainties and intervals
+  double interval_z = 0.0;           ///< the options' interval_z of terms' lower/upper
   double chi2 = 0.0;                 ///< sum of squared weighted residuals
   int dof = 0;                       ///< points - parameters
   double reduced_chi2 = 0.0;         ///< chi2 / dof (about 1 for a good fit)
