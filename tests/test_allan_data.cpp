@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -133,12 +134,99 @@ TEST(AllanData, CsvAndRawReadersAgreeWithTheMatrix) {
   fs::remove_all(dir);
 }
 
+// Long double reference straight from the definition: the phase summed in long double (64-bit
+// mantissa) and the second differences in long double.
+std::vector<long double> ReferenceAvar(const std::vector<float>& y, double tau0,
+                                       const std::vector<long long>& ms) {
+  std::vector<long double> th(y.size() + 1, 0.0L), out;
+  for (size_t k = 0; k < y.size(); ++k) th[k + 1] = th[k] + static_cast<long double>(y[k]) * tau0;
+  for (long long m : ms) {
+    long double s = 0.0L;
+    const size_t terms = th.size() - 2 * m;
+    for (size_t k = 0; k < terms; ++k) {
+      const long double d = th[k + 2 * m] - 2.0L * th[k + m] + th[k];
+      s += d * d;
+    }
+    out.push_back(s / (2.0L * terms * (m * tau0) * (m * tau0)));
+  }
+  return out;
+}
+
+TEST(AllanData, BlockedPhaseAgainstALongDoubleReference) {
+  // 2^20 + 777 rate samples with a large bias (1e3), a rate random walk (so removing the first
+  // samples' mean does not keep the phase small) and white noise. Measured: the blocked phase is
+  // within 1.3e-13 (at m = 1, 4e-14 above); a plain double running sum of the samples is off by
+  // 1e-10 at m = 1 and 3e-11 at m ~ 4096. Averaging factors straddle the 4096-sample blocks
+  // and 8192-term chunks of the kernel.
+  std::mt19937_64 gen(17);
+  std::normal_distribution<double> nd;
+  const size_t n = (1u << 20) + 777;
+  std::vector<float> y(n);
+  double walk = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    walk += 1e-2 * nd(gen);
+    y[k] = static_cast<float>(1e3 + walk + nd(gen));
+  }
+  const double rate = 100.0;
+  AllanDataOptions o;
+  o.rate = rate;
+  for (double m : {1.0, 3.0, 4095.0, 4096.0, 4097.0, 8191.0, 8193.0, 12345.0, 65536.0, 200001.0,
+                   static_cast<double>(n / 2)})
+    o.tau.push_back(m / rate);
+  Matrix M(static_cast<Eigen::Index>(n), 1);
+  for (size_t k = 0; k < n; ++k) M(static_cast<Eigen::Index>(k), 0) = y[k];
+  const AllanDataSummary s = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+  const std::vector<long double> ref = ReferenceAvar(y, 1.0 / rate, s.m);
+  ASSERT_EQ(s.m.size(), 11u);
+  for (size_t i = 0; i < s.m.size(); ++i)
+    EXPECT_NEAR(s.avar[0][i] / static_cast<double>(ref[i]), 1.0, 1e-12) << "m " << s.m[i];
+}
+
+TEST(AllanData, BitsDoNotDependOnThreadsOrOnTheReader) {
+  // The mapped raw file (parallel phase over blocks) and the same floats as a matrix (the block
+  // stream) give the same bits, for 1, 2 and all threads; 3 axes, dense grid, N not a multiple
+  // of the blocks.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("covprop_allan_bits_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::mt19937_64 gen(23);
+  std::normal_distribution<float> nd;
+  const int n = 150001;
+  std::vector<float> raw(3 * static_cast<size_t>(n));
+  Matrix M(n, 3);
+  float walk = 0.0f;
+  for (int i = 0; i < n; ++i) {
+    walk += 0.01f * nd(gen);
+    for (int a = 0; a < 3; ++a) M(i, a) = raw[3 * i + a] = nd(gen) * (a + 1) + (a == 2 ? walk : 0.0f);
+  }
+  std::ofstream(dir / "d.f32", std::ios::binary)
+      .write(reinterpret_cast<const char*>(raw.data()), static_cast<std::streamsize>(raw.size() * 4));
+  AllanDataOptions o;
+  o.rate = 50.0;
+  o.points_per_octave = 3;
+  o.num_threads = 1;
+  const AllanDataSummary ref = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+  ASSERT_GT(ref.m.size(), 40u);
+  for (int threads : {1, 2, 0}) {
+    o.num_threads = threads;
+    const AllanDataSummary mat = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+    const AllanDataSummary map =
+        OverlappingAllanVariance(*OpenAllanRawFloat32((dir / "d.f32").string(), 3, {"0", "1", "2"}), o);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(mat.avar[a], ref.avar[a]) << threads;
+      EXPECT_EQ(map.avar[a], ref.avar[a]) << threads;
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(AllanData, EdfLimits) {
   // m = 1 white rate noise: the N_theta - 2 second differences have lag-1 correlation -1/2,
   // so edf ~ 2 N / 3; random walk of rate: white first differences, edf ~ N.
   EXPECT_NEAR(AllanEdf(0, 1000001, 1) / (2.0e6 / 3.0), 1.0, 1e-5);
   EXPECT_NEAR(AllanEdf(-2, 1000001, 1) / 1e6, 1.0, 1e-5);
   EXPECT_NEAR(AllanEdf(-1, 1000001, 1000) / (5e6 / 4000.0), 1.0, 1e-2);
+  EXPECT_NEAR(AllanEdf(-1, 1000001, 1) / (2e6 / 2.3), 1.0, 1e-5);  // 2 (N-2)^2 / (2.3 N - 4.9)
   EXPECT_THROW(AllanEdf(3, 100, 1), InputError);
   EXPECT_THROW(AllanEdf(0, 10, 5), InputError);
   EXPECT_EQ(AllanAlphaFromSlope(-1.0), 0);
@@ -152,17 +240,35 @@ TEST(AllanData, EdfLimits) {
 }
 
 // Exact EDF 2 E[A]^2 / Var A of the overlapping estimator A = mean of z_j^2 over the M = N - 2m
-// Gaussian second differences z_j = sum_p c_p w_{j+p} of unit white w: with r(k) the kernel's
-// autocorrelation, EDF = M^2 r(0)^2 / sum_{|k|<M} (M - |k|) r(k)^2. White rate noise: c = (-1 x m,
-// +1 x m) acting on the rates; random walk of rate: the rates' increments w, c_p = min(p, 2m - p).
+// Gaussian second differences z_j = sum_p c_p w_{j+p}: with R(k) = Cov(z_j, z_{j+k}),
+// EDF = M^2 R(0)^2 / sum_{|k|<M} (M - |k|) R(k)^2. The w are unit white noise, or the increments
+// of discrete flicker noise (Kasdin and Walter's (1 - z^-1)^(-1/2) filter of white noise: its
+// increments (1 - z^-1)^(1/2) w have the autocovariance gamma(h) = -4 / (pi (4 h^2 - 1))), so
+// that R(k) = sum_s a(s) gamma(k + s) with a the kernel's autocorrelation. Kernels: the rates
+// themselves (white rate, or flicker phase when w are the phase increments): c = (-1 x m,
+// +1 x m); the rates' increments (random walk of rate, or flicker rate when they are flicker
+// increments): c_p = min(p, 2m - p), p = 0 .. 2m.
 double ExactEdf(int alpha, long long n_phase, int m) {
-  std::vector<double> c(2 * m);
-  for (int p = 0; p < 2 * m; ++p) c[p] = alpha == 0 ? (p < m ? -1.0 : 1.0) : std::min(p, 2 * m - p);
-  const long long M = n_phase - 2 * m;
+  const bool rate_increments = alpha == -2 || alpha == -1, flicker = alpha == 1 || alpha == -1;
+  std::vector<double> c;
+  if (rate_increments)
+    for (int p = 0; p <= 2 * m; ++p) c.push_back(std::min(p, 2 * m - p));
+  else
+    for (int p = 0; p < 2 * m; ++p) c.push_back(p < m ? -1.0 : 1.0);
+  const long long L = static_cast<long long>(c.size()), M = n_phase - 2 * m;
+  std::vector<double> a(L);
+  for (long long s = 0; s < L; ++s)
+    for (long long p = 0; p + s < L; ++p) a[s] += c[p] * c[p + s];
+  auto gamma = [](long long h) { return -4.0 / (std::numbers::pi * (4.0 * static_cast<double>(h) * h - 1.0)); };
   double num = 0.0, den = 0.0;
-  for (int k = 0; k < 2 * m && k < M; ++k) {
+  for (long long k = 0; k < M; ++k) {
     double r = 0.0;
-    for (int p = 0; p + k < 2 * m; ++p) r += c[p] * c[p + k];
+    if (!flicker) {
+      if (k >= L) break;  // R(k) = 0 beyond the kernel
+      r = a[k];
+    } else {
+      for (long long s = -(L - 1); s <= L - 1; ++s) r += a[std::llabs(s)] * gamma(k + s);
+    }
     if (k == 0) num = static_cast<double>(M) * M * r * r;
     den += (k == 0 ? 1.0 : 2.0) * static_cast<double>(M - k) * r * r;
   }
@@ -182,6 +288,24 @@ TEST(AllanData, EdfAgainstTheExactGaussianValue) {
     }
   EXPECT_NEAR(ExactEdf(-2, 1000001, 500) * 500 / 1e6, 1.0 / 1.079, 2e-3);
   EXPECT_NEAR(ExactEdf(0, 1000001, 500) * 500 / 1e6, 1.5, 2e-3);
+}
+
+TEST(AllanData, FlickerEdfAgainstTheExactGaussianValue) {
+  // Flicker rate (bias instability, alpha = -1): the simple formula is 0 to 8 % above the exact
+  // value for N >= 5 m (m = 1: 2 (N-2)^2 / (2.3 N - 4.9), 7 % high; large N / m: 5 N / (4 m)
+  // against the exact N / (0.86 m)).
+  for (long long n : {1001LL, 10001LL})
+    for (int m : {1, 2, 4, 8, 16, 64, 200}) {
+      if (n < 5 * m) continue;
+      const double r = AllanEdf(-1, n, m) / ExactEdf(-1, n, m);
+      EXPECT_GT(r, 0.94) << n << " " << m;
+      EXPECT_LT(r, 1.08) << n << " " << m;
+    }
+  EXPECT_NEAR(ExactEdf(-1, 10001, 1) / 10000.0, 0.81, 0.01);
+  // Flicker phase (alpha = +1, which the slope classifier never picks for rate data): within
+  // 10 % for m <= 4 only; above, the formula overstates the EDF of Kasdin's discrete flicker
+  // phase, 1.2x at N = 1e4, m = 8 and 1.8x at m = 200.
+  for (int m : {1, 2, 4}) EXPECT_NEAR(AllanEdf(1, 10001, m) / ExactEdf(1, 10001, m), 1.0, 0.1) << m;
 }
 
 TEST(AllanData, BadOptionsAndTooFewSamples) {
