@@ -64,7 +64,7 @@ struct CovarianceAnalysisOptions {
   /// lie on the dt grid (start and period whole numbers of dt steps; else InputError). False:
   /// the unaided analysis, bitwise as for a model without measurements. With updates applied
   /// the error budget runs through the gains of the run, with one more source per measurement
-  /// (`meas:<name>`, its noise K R K^T; docs/analysis.md#error-budget-with-updates).
+  /// (`meas:<name>`, its noise K R K^T; `docs/analysis.md#error-budget-with-updates`).
   bool apply_updates = true;
   /// Consider states (Schmidt-Kalman): state names, or block names for all of a block's
   /// states, that the updates carry but do not estimate (their gain rows are zero). Empty: every

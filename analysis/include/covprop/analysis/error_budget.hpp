@@ -71,7 +71,7 @@ class ErrorBudget {
   /// The n x n covariance of each part, in sources() order.
   const std::vector<Matrix>& parts() const { return parts_; }
   /// The parts for a caller that applies a fixed-gain update to each of them (the Joseph form
-  /// (I - K H) P (I - K H)^T is linear in P; docs/analysis.md#error-budget-with-updates).
+  /// (I - K H) P (I - K H)^T is linear in P; `docs/analysis.md#error-budget-with-updates`).
   std::vector<Matrix>& mutable_parts() { return parts_; }
   /// Sum of the parts: the total covariance.
   Matrix Total() const;

@@ -44,7 +44,7 @@ MeasurementSet MakeMeasurementSet(const LinearModel& model,
                                   const std::vector<FilterMeasurement>& measurements);
 
 /// A model file's measurements (LoadedModel::measurements) as one set taken together every
-/// `period` (docs/analysis.md#steady-state-with-measurements): the discrete filter at that
+/// `period` (`docs/analysis.md#steady-state-with-measurements`): the discrete filter at that
 /// sample interval is their steady state.
 struct PeriodicMeasurements {
   /// Every row of every measurement in file order (a measurement of m > 1 rows gives the rows

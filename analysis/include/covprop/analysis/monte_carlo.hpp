@@ -136,8 +136,8 @@ MonteCarloSummary Simulate(const LinearModel& model, const Matrix& P0,
 MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
                            const MonteCarloOptions& options, const MonteCarloSums& sums);
 
-/// Kalman-filter validation of an aided analysis (docs/analysis.md#monte-carlo-validation-of-
-/// the-filter): each run simulates the truth path as Simulate() does (the same draws), the
+/// Kalman-filter validation of an aided analysis
+/// (`docs/analysis.md#monte-carlo-validation-of-the-filter`): each run simulates the truth path as Simulate() does (the same draws), the
 /// measurements `z = H x + v`, v ~ N(0, R), at their epochs (start + j period <= stop, outside
 /// the outages, on the dt grid) from a second stream of the run, and a Kalman filter from
 /// x_hat(0) = 0 with the gains of the propagated covariance (optimal gain and Joseph update
