@@ -24,17 +24,13 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_support.hpp"
+#include "slicot.hpp"
 
 // Fortran interfaces (SLICOT has no C header). INTEGER and LOGICAL are 32-bit (LP64 BLAS);
 // every CHARACTER argument adds a hidden length, passed by value at the end.
 extern "C" {
 using FortranSelect2 = int (*)(const double*, const double*);
 
-void sb03md_(const char* dico, const char* job, const char* fact, const char* trana, const int* n,
-             double* a, const int* lda, double* u, const int* ldu, double* c, const int* ldc,
-             double* scale, double* sep, double* ferr, double* wr, double* wi, int* iwork,
-             double* dwork, const int* ldwork, int* info, std::size_t dico_len,
-             std::size_t job_len, std::size_t fact_len, std::size_t trana_len);
 
 void dgees_(const char* jobvs, const char* sort, FortranSelect2 select, const int* n, double* a,
             const int* lda, int* sdim, double* wr, double* wi, double* vs, const int* ldvs,

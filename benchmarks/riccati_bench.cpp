@@ -33,23 +33,11 @@
 #include <benchmark/benchmark.h>
 
 #include "bench_support.hpp"
+#include "slicot.hpp"
 #include "covprop/core/matrix_market.hpp"
 #include "covprop/solvers/low_rank.hpp"
 #include "covprop/solvers/low_rank_riccati.hpp"
 #include "covprop/solvers/riccati.hpp"
-
-extern "C" {
-// SLICOT SB02OD: CARE / DARE by the generalized Schur method on the extended pencil.
-void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo,
-             const char* jobl, const char* sort, const int* n, const int* m, const int* p,
-             const double* a, const int* lda, const double* b, const int* ldb, const double* q,
-             const int* ldq, const double* r, const int* ldr, const double* l, const int* ldl,
-             double* rcond, double* x, const int* ldx, double* alfar, double* alfai,
-             double* beta, double* s, const int* lds, double* t, const int* ldt, double* u,
-             const int* ldu, const double* tol, int* iwork, double* dwork, const int* ldwork,
-             int* bwork, int* info, std::size_t, std::size_t, std::size_t, std::size_t,
-             std::size_t, std::size_t);
-}
 
 namespace covprop::bench {
 namespace {

@@ -30,6 +30,7 @@
 #include "covprop/core/matrix_market.hpp"
 #include "covprop/core/status.hpp"
 #include "covprop/solvers/riccati.hpp"
+#include "slicot.hpp"
 
 extern "C" {
 void bb01ad_(const char* def, const int* nr, double* dpar, int* ipar, const int* bpar,
@@ -42,15 +43,6 @@ void bb02ad_(const char* def, const int* nr, double* dpar, int* ipar, const int*
              const int* ldb, double* c, const int* ldc, double* q, const int* ldq, double* r,
              const int* ldr, double* s, const int* lds, double* x, const int* ldx,
              double* dwork, const int* ldwork, int* info, std::size_t, std::size_t);
-void sb02od_(const char* dico, const char* jobb, const char* fact, const char* uplo,
-             const char* jobl, const char* sort, const int* n, const int* m, const int* p,
-             const double* a, const int* lda, const double* b, const int* ldb, const double* q,
-             const int* ldq, const double* r, const int* ldr, const double* l, const int* ldl,
-             double* rcond, double* x, const int* ldx, double* alfar, double* alfai,
-             double* beta, double* s, const int* lds, double* t, const int* ldt, double* u,
-             const int* ldu, const double* tol, int* iwork, double* dwork, const int* ldwork,
-             int* bwork, int* info, std::size_t, std::size_t, std::size_t, std::size_t,
-             std::size_t, std::size_t);
 }
 
 namespace {

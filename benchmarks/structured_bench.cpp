@@ -36,16 +36,9 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "bench_support.hpp"
+#include "slicot.hpp"
 #include "covprop/solvers/block_triangular.hpp"
 #include "covprop/solvers/lyapunov.hpp"
-
-extern "C" {
-void sb03md_(const char* dico, const char* job, const char* fact, const char* trana, const int* n,
-             double* a, const int* lda, double* u, const int* ldu, double* c, const int* ldc,
-             double* scale, double* sep, double* ferr, double* wr, double* wi, int* iwork,
-             double* dwork, const int* ldwork, int* info, std::size_t dico_len,
-             std::size_t job_len, std::size_t fact_len, std::size_t trana_len);
-}
 
 namespace covprop::bench {
 namespace {

@@ -26,7 +26,7 @@ function(covprop_test_settings target)
     target_compile_options(${target} PRIVATE -fno-sanitize=fuzzer-no-link)
   endif()
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${target} PRIVATE covprop_test_paths)
+  target_link_libraries(${target} PRIVATE covprop_test_support)
 endfunction()
 
 # The paths the tests read (tests/test_paths.hpp) live in this one generated translation unit
@@ -46,8 +46,14 @@ const char* TestDataDir() { return \"${CMAKE_CURRENT_SOURCE_DIR}/data\"; }
 const char* CliPath() { return \"${_covprop_cli_path}\"; }
 }  // namespace covprop_test
 ")
-add_library(covprop_test_paths OBJECT ${CMAKE_CURRENT_BINARY_DIR}/test_paths.cpp)
-target_include_directories(covprop_test_paths PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# With the definitions of test_support.hpp (support.cpp): compiled once, not in every test.
+add_library(covprop_test_support OBJECT ${CMAKE_CURRENT_BINARY_DIR}/test_paths.cpp
+                                        ${CMAKE_CURRENT_SOURCE_DIR}/support.cpp)
+target_include_directories(covprop_test_support PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(covprop_test_support PRIVATE covprop_core GTest::gtest)
+if(COVPROP_SANITIZE MATCHES "fuzzer-no-link")
+  target_compile_options(covprop_test_support PRIVATE -fno-sanitize=fuzzer-no-link)
+endif()
 
 # One precompiled header (GoogleTest, Eigen, the standard headers most tests use) for all tests.
 # Its owner is an object library of one empty file, so that the tests' compilation waits only

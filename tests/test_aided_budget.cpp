@@ -14,6 +14,7 @@
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/models/model_file.hpp"
 #include "walk_and_gm_model.hpp"
+#include "three_state_measured_model.hpp"
 
 namespace covprop {
 namespace {
@@ -147,29 +148,8 @@ TEST(AidedBudget, WalkAndGaussMarkovPartsMatchADenseRecursion) {
 // A full R (one vector Joseph update) and its whitened form L^{-1} z (sequential scalars) have
 // the same gains on the same states, so the same budget.
 TEST(AidedBudget, FullRAgreesWithItsWhitenedSequentialForm) {
-  const std::string model = R"(name: three
-dt: 0.1
-duration: 5
-blocks:
-  - name: a
-    type: custom
-    states: [p, v, b]
-    F: [[0, 1, 0], [0, 0, 1], [0, 0, -0.2]]
-    G: [[0], [1], [0.5]]
-    Qc: [[0.04]]
-    P0: [[1.0, 0.1, 0.0], [0.1, 0.5, 0.05], [0.0, 0.05, 0.3]]
-measurements:
-)";
-  const std::string full = model + R"(  - name: z
-    rows: [{states: {a.p: 1}}, {states: {a.v: 1, a.b: 1}}]
-    R: [[4.0, 2.0], [2.0, 5.0]]
-    period: 0.5
-)";
-  const std::string white = model + R"(  - name: z
-    rows: [{states: {a.p: 0.5}}, {states: {a.p: -0.25, a.v: 0.5, a.b: 0.5}}]
-    sigma: 1.0
-    period: 0.5
-)";
+  const std::string full = covprop_test::ThreeStateModelWithFullR();
+  const std::string white = covprop_test::ThreeStateModelWhitened();
   CovarianceAnalysisOptions o;
   const CovarianceAnalysisSummary a = AnalyzeCovariance(LoadModelString(full), o);
   const CovarianceAnalysisSummary b = AnalyzeCovariance(LoadModelString(white), o);
