@@ -16,7 +16,7 @@
 #include "covprop/core/error.hpp"
 #include "covprop/models/model_file.hpp"
 #include "walk_and_gm_model.hpp"
-#include "three_state_measured_model.hpp"
+#include "aided_test_models.hpp"
 
 namespace covprop {
 namespace {
@@ -27,17 +27,7 @@ double Rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
 
 // x a random constant (sigma0 = 2) measured directly with sigma 0.5 every `period`.
 std::string RandomConstant(const std::string& schedule) {
-  return R"(name: rc
-dt: 0.25
-duration: 10
-blocks:
-  - name: c
-    type: custom
-    states: [x]
-    F: [[0.0]]
-    initial_sigma: [2.0]
-measurements:
-  - name: z
+  return covprop_test::RandomConstantModelHead() + R"(  - name: z
     states: {c.x: 1.0}
     sigma: 0.5
 )" + schedule;

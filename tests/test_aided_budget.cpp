@@ -14,7 +14,7 @@
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/models/model_file.hpp"
 #include "walk_and_gm_model.hpp"
-#include "three_state_measured_model.hpp"
+#include "aided_test_models.hpp"
 
 namespace covprop {
 namespace {
@@ -43,17 +43,7 @@ double SumError(const CovarianceAnalysisSummary& s) {
 // and the variance splits as (1/s0) / I^2 (P0) + (k1/r1) / I^2 (z1) + (k2/r2) / I^2 (z2); for one
 // sensor the P0 part is s0 r^2 / (r + k s0)^2 and the noise part k s0^2 r / (r + k s0)^2.
 TEST(AidedBudget, RandomConstantPartsFollowTheClosedForms) {
-  const LoadedModel m = LoadModelString(R"(name: rc
-dt: 0.25
-duration: 10
-blocks:
-  - name: c
-    type: custom
-    states: [x]
-    F: [[0.0]]
-    initial_sigma: [2.0]
-measurements:
-  - {name: z1, states: {c.x: 1.0}, sigma: 0.5, period: 1.0}
+  const LoadedModel m = LoadModelString(covprop_test::RandomConstantModelHead() + R"(  - {name: z1, states: {c.x: 1.0}, sigma: 0.5, period: 1.0}
   - {name: z2, states: {c.x: 1.0}, sigma: 1.0, period: 2.0}
 )");
   CovarianceAnalysisOptions o;
