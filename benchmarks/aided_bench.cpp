@@ -12,9 +12,18 @@
 /// The manual time is the aided loop. The dense Joseph update changes every entry of P once h
 /// touches a correlated state, so a scalar update is Theta(n^2) (n^2 / 2 entries of the upper
 /// triangle), whatever nnz(h); only the gain P h^T is n nnz(h).
+///
+/// `aided_update_parts/n:N` times the two parts of one scalar update apart, on a dense SPD P
+/// (n = 69, 609, 2409) and a row h on 3 columns, with the same loops as
+/// analysis/src/covariance_analysis_update.cpp (the library's kernel is one function, so the
+/// parts are timed here on a copy of its two loops):
+///   gain_ns, gain_ns_per_n              u = P h^T, s = h u + r, k = u / s: n nnz(h), linear in n
+///   rank_one_ns, rank_one_ns_per_n2     P <- P - k u^T - u k^T + s k k^T on the upper triangle,
+///                                       mirrored: n^2 / 2 entries, Theta(n^2)
 
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -98,6 +107,62 @@ BENCHMARK(RunAidedUpdates)
     ->Iterations(1)
     ->UseManualTime()
     ->Unit(benchmark::kMillisecond);
+
+// The parts of one scalar Joseph update (see the file comment): 8 updates per iteration, each
+// timed in two parts, from a fresh copy of P0 (not timed); an optimal-gain update keeps P SPD.
+void RunAidedUpdateParts(benchmark::State& state) {
+  const Eigen::Index n = state.range(0);
+  const Matrix A = RandomScaled(static_cast<int>(n), 777 + static_cast<unsigned>(n));
+  const Matrix P0 = A * A.transpose() / static_cast<double>(n) + Matrix::Identity(n, n);
+  const std::vector<Eigen::Index> cols = {0, 1, 2};
+  const std::vector<double> coef = {1.0, 1.0, 1.0};
+  const double r = 9.0;
+  Matrix P = P0;
+  Vector u(n), k(n);
+  double gain_s = 0, rank_one_s = 0;
+  long long updates = 0;
+  for (auto _ : state) {
+    P = P0;
+    for (int rep = 0; rep < 8; ++rep) {
+      const auto t0 = std::chrono::steady_clock::now();
+      u.setZero();
+      for (size_t t = 0; t < cols.size(); ++t) u.noalias() += coef[t] * P.col(cols[t]);
+      double s = r;
+      for (size_t t = 0; t < cols.size(); ++t) s += coef[t] * u(cols[t]);
+      k = u / s;
+      const auto t1 = std::chrono::steady_clock::now();
+      for (Eigen::Index j = 0; j < n; ++j) {
+        const double kj = k(j), uj = u(j), skj = s * kj;
+        for (Eigen::Index i = 0; i <= j; ++i) {
+          const double v = P(i, j) + (k(i) * skj - (k(i) * uj + u(i) * kj));
+          P(i, j) = v;
+          P(j, i) = v;
+        }
+      }
+      const auto t2 = std::chrono::steady_clock::now();
+      gain_s += std::chrono::duration<double>(t1 - t0).count();
+      rank_one_s += std::chrono::duration<double>(t2 - t1).count();
+      ++updates;
+    }
+    benchmark::DoNotOptimize(P.data());
+    state.SetIterationTime(gain_s + rank_one_s);
+  }
+  const double nd = static_cast<double>(n), per = 1e9 / static_cast<double>(updates);
+  state.counters["gain_ns"] = gain_s * per;
+  state.counters["gain_ns_per_n"] = gain_s * per / nd;
+  state.counters["rank_one_ns"] = rank_one_s * per;
+  state.counters["rank_one_ns_per_n2"] = rank_one_s * per / (nd * nd);
+}
+
+BENCHMARK(RunAidedUpdateParts)
+    ->Name("aided_update_parts")
+    ->ArgNames({"n"})
+    ->Arg(69)
+    ->Arg(609)
+    ->Arg(2409)
+    ->Iterations(20)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace covprop::bench

@@ -179,11 +179,27 @@ int RunSimulate(const SimulateArgs& a) {
         .Add("means_outside", r.means_outside)
         .Add("nees_checked", r.nees_checked)
         .Add("nees_outside", r.nees_outside)
+        .Add("nees_fraction_outside", r.nees_fraction_outside)
+        .Add("nees_family_outside", r.nees_family_outside)
+        .Add("consistent", r.consistent)
         .Add("final_nees", r.records.back().nees)
         .Add("final_nees_lower", r.records.back().nees_lower)
         .Add("final_nees_upper", r.records.back().nees_upper)
         .Add("seconds", r.seconds)
         .Add("warnings", r.warnings);
+    // Per record: the NEES and its bounds (per-record level and family-wise).
+    std::string nees = "[";
+    for (size_t k = 0; k < r.records.size(); ++k) {
+      const MonteCarloRecord& rec = r.records[k];
+      nees += std::string(k ? ", " : "") + "{\"time\": " + FormatDouble17(rec.time) +
+              ", \"rank\": " + std::to_string(rec.rank) +
+              ", \"nees\": " + FormatDouble17(rec.nees) +
+              ", \"lower\": " + FormatDouble17(rec.nees_lower) +
+              ", \"upper\": " + FormatDouble17(rec.nees_upper) +
+              ", \"family_lower\": " + FormatDouble17(rec.nees_family_lower) +
+              ", \"family_upper\": " + FormatDouble17(rec.nees_family_upper) + "}";
+    }
+    j.AddRaw("nees_records", nees + "]");
     std::cout << j.Str() << std::flush;
   } else {
     std::printf("%lld runs of %s (%lld states), %zu recorded steps, seed %llu%s\n", r.runs,
@@ -197,6 +213,10 @@ int RunSimulate(const SimulateArgs& a) {
     std::printf("ensemble NEES outside its bounds: %lld of %lld; final NEES %.4g in [%.4g, %.4g]\n",
                 r.nees_outside, r.nees_checked, r.records.back().nees,
                 r.records.back().nees_lower, r.records.back().nees_upper);
+    std::printf("global check (every record's NEES inside its family-wise bounds, level %.3g%% "
+                "over all %lld records): %s (%lld outside)\n",
+                100 * r.confidence, r.nees_checked,
+                r.consistent ? "consistent" : "NOT consistent", r.nees_family_outside);
   }
   return kExitSolved;
 }

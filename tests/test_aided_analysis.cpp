@@ -366,5 +366,124 @@ TEST(AidedAnalysis, EpochsOffTheStepGridAreInputErrors) {
   }
 }
 
+
+// Explicit times (`times:`): a random constant measured at irregular epochs still follows
+// sigma^2 = s0 r / (r + k s0) after k updates; times merged with a period take a shared
+// epoch once; a time off the dt grid is an InputError.
+TEST(AidedAnalysisTimes, RandomConstantAtExplicitTimes) {
+  const LoadedModel m = LoadModelString(RandomConstant("    times: [0.5, 1.25, 3.0, 7.5, 12.0]\n"));
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.25;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 4);  // 12.0 lies after the 10 s analysis
+  const double s0 = 4.0, r = 0.25;
+  const std::vector<double> times = {0.5, 1.25, 3.0, 7.5};
+  int k = 0;
+  for (const CovarianceRecord& rec : s.records) {
+    if (rec.kind == Kind::kUpdated) {
+      ASSERT_LT(static_cast<size_t>(k), times.size());
+      EXPECT_EQ(rec.time, times[static_cast<size_t>(k)]);
+      ++k;
+    }
+    const double want = s0 * r / (r + k * s0);
+    EXPECT_LE(Rel(rec.sigma(0) * rec.sigma(0), want), 1e-12) << rec.time;
+  }
+  EXPECT_EQ(k, 4);
+}
+
+TEST(AidedAnalysisTimes, TimesAndPeriodMergeAndStopApplies) {
+  // Period 2 from 2 (2, 4, 6, 8, 10) and times 1, 2, 3.5: 2 is taken once; stop 8.5 drops 10.
+  const LoadedModel m = LoadModelString(
+      RandomConstant("    period: 2.0\n    times: [1.0, 2.0, 3.5]\n    stop: 8.5\n"));
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.25;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 6);  // 1, 2, 3.5, 4, 6, 8
+  const double s0 = 4.0, r = 0.25;
+  EXPECT_LE(Rel(s.P(0, 0), s0 * r / (r + 6 * s0)), 1e-12);
+  // Off the grid (dt 0.25).
+  const LoadedModel off = LoadModelString(RandomConstant("    times: [1.0, 2.1]\n"));
+  try {
+    AnalyzeCovariance(off, o);
+    ADD_FAILURE() << "no error for a time off the grid";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("time 2.1 must be a whole number of dt"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// Coloured measurement noise (eq. 4.87): z = p + b + v with b a first-order Gauss-Markov
+// shaping filter (`add: [b.y]`) and p a random walk, against a dense recursion over [p, b]
+// written here (closed-form Phi and Q_d, dense Kalman gain and Joseph form).
+TEST(AidedAnalysisColouredNoise, PositionWithGaussMarkovNoiseMatchesDenseAugmentedFilter) {
+  const std::string yaml = R"(name: coloured
+dt: 0.5
+duration: 20
+blocks:
+  - name: pos
+    type: custom
+    states: [p]
+    F: [[0.0]]
+    G: [[1.0]]
+    Qc: [[0.2]]
+    initial_sigma: [3.0]
+  - {name: b, type: gauss_markov, sigma: 0.8, tau: 4.0}
+measurements:
+  - name: fix
+    states: {pos.p: 1.0}
+    add: [b.y]
+    sigma: 0.5
+    period: 1.0
+    outages: [[6.5, 9.5]]
+)";
+  const LoadedModel m = LoadModelString(yaml);
+  ASSERT_EQ(m.measurements.size(), 1u);
+  ASSERT_EQ(m.measurements[0].rows[0].columns.size(), 2u);  // H augmented by the output row
+  CovarianceAnalysisOptions o;
+  o.record_interval = 0.5;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, o);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 17);  // 1..20 without 7, 8, 9
+  EXPECT_EQ(s.updates[0].skipped, 3);
+
+  const double dt = 0.5, tau = 4.0, sb = 0.8, q = 0.2, r = 0.25;
+  const double phi = std::exp(-dt / tau);
+  Eigen::Matrix2d Phi = Eigen::Matrix2d::Zero(), Qd = Eigen::Matrix2d::Zero();
+  Phi(0, 0) = 1.0;
+  Phi(1, 1) = phi;
+  Qd(0, 0) = q * dt;
+  Qd(1, 1) = sb * sb * (1 - phi * phi);
+  Eigen::Matrix2d P = Eigen::Matrix2d::Zero();
+  P(0, 0) = 9.0;
+  P(1, 1) = sb * sb;  // the stationary P0 of the shaping filter
+  const Eigen::RowVector2d H(1.0, 1.0);
+  size_t rec = 1;  // records[0] is t = 0
+  for (int k = 1; k <= 40; ++k) {
+    P = Phi * P * Phi.transpose() + Qd;
+    const double t = k * dt;
+    const bool epoch = std::fmod(t, 1.0) == 0.0 && !(t >= 6.5 && t <= 9.5);
+    if (epoch) {
+      ASSERT_EQ(s.records[rec].kind, Kind::kPredicted) << t;
+      for (int i = 0; i < 2; ++i)
+        EXPECT_LE(Rel(s.records[rec].sigma(i), std::sqrt(P(i, i))), 1e-12) << t;
+      ++rec;
+      const double S = (H * P * H.transpose())(0, 0) + r;
+      const Eigen::Vector2d K = P * H.transpose() / S;
+      const Eigen::Matrix2d A = Eigen::Matrix2d::Identity() - K * H;
+      P = A * P * A.transpose() + r * K * K.transpose();
+    }
+    ASSERT_LT(rec, s.records.size());
+    EXPECT_EQ(s.records[rec].time, t);
+    for (int i = 0; i < 2; ++i)
+      EXPECT_LE(Rel(s.records[rec].sigma(i), std::sqrt(P(i, i))), 1e-12) << t << " " << i;
+    ++rec;
+  }
+  EXPECT_EQ(rec, s.records.size());
+  EXPECT_LE(Rel(s.P(0, 1), P(0, 1)), 1e-11);
+}
+
 }  // namespace
 }  // namespace covprop

@@ -268,6 +268,30 @@ TEST_F(CliAnalyzeTest, UpdatesMarkPredictedAndUpdatedRows) {
   EXPECT_EQ(updates, 8);
 }
 
+// The aided plot: the outage shaded (a grey rectangle behind the curves, #e0e0e0) and a PNG
+// written and non-empty; the sawtooth's data are the CSV's predicted and updated rows
+// (UpdatesMarkPredictedAndUpdatedRows), which the plot draws as one curve through both.
+TEST_F(CliAnalyzeTest, AidedPlotShadesTheOutage) {
+  const auto aided = WriteText("aided.yaml", AidedModel());
+  const std::string svg = PathOf("aided.svg"), png = PathOf("aided.png");
+  const RunResult r = Run({"analyze", aided, "--record-every", "1", "--plot", svg});
+  ASSERT_EQ(r.code, 0) << r.err;
+  if (Contains(r.err, "gnuplot is not installed")) GTEST_SKIP() << "no gnuplot";
+  ASSERT_TRUE(Exists(svg)) << r.err;
+  const std::string text = ReadText(svg);
+  EXPECT_TRUE(Contains(text, "rgb(224, 224, 224)")) << "no shaded outage";
+  // Without updates there is no outage to shade.
+  const RunResult u =
+      Run({"analyze", aided, "--record-every", "1", "--no-updates", "--plot", PathOf("u.svg")});
+  ASSERT_EQ(u.code, 0) << u.err;
+  EXPECT_FALSE(Contains(ReadText(PathOf("u.svg")), "rgb(224, 224, 224)"));
+  const RunResult p = Run({"analyze", aided, "--record-every", "1", "--plot", png});
+  ASSERT_EQ(p.code, 0) << p.err;
+  const std::string image = ReadText(png);
+  ASSERT_GT(image.size(), 1000u);
+  EXPECT_EQ(image.substr(1, 3), "PNG");
+}
+
 TEST_F(CliAnalyzeTest, JsonUpdateCountsAndNoUpdatesIsTheUnaidedRun) {
   const auto aided = WriteText("aided.yaml", AidedModel());
   RunResult r = Run({"analyze", aided, "--json"});

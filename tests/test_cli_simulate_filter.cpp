@@ -11,6 +11,8 @@
 #include "cli_test_support.hpp"
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/analysis/monte_carlo.hpp"
+#include "covprop/core/error.hpp"
+#include "covprop/models/measurements.hpp"
 #include "covprop/models/model_file.hpp"
 #include "walk_and_gm_model.hpp"
 
@@ -82,6 +84,100 @@ TEST(SimulateFilter, ShardsMergeExactly) {
   const MonteCarloSummary merged =
       SummarizeFilter(m.model, m.P0, m.measurements, Options(1), a.sums);
   EXPECT_EQ(merged.records.back().ensemble_variance, all.records.back().ensemble_variance);
+}
+
+// The global check (family-wise NEES bounds) passes for the model as analysed and fails when
+// the simulation's measurement noise is R * 2 or R / 2 (the filter's gains and the reference
+// keep R): a real mismatch is found with few runs.
+TEST(SimulateFilter, GlobalCheckPassesForTheModelAndFailsForAMismatch) {
+  const LoadedModel m = LoadModelString(AidedYaml());
+  MonteCarloOptions o = Options(400);
+  const MonteCarloSummary good = SimulateFilter(m.model, m.P0, m.measurements, o);
+  ASSERT_EQ(good.status, Status::kSuccess) << good.message;
+  EXPECT_TRUE(good.consistent);
+  EXPECT_EQ(good.nees_family_outside, 0);
+  EXPECT_EQ(good.nees_checked, 21);
+  EXPECT_DOUBLE_EQ(good.nees_fraction_outside, static_cast<double>(good.nees_outside) / 21.0);
+  for (const MonteCarloRecord& rec : good.records) {  // the family bounds are the wider ones
+    EXPECT_LT(rec.nees_family_lower, rec.nees_lower);
+    EXPECT_GT(rec.nees_family_upper, rec.nees_upper);
+  }
+  o.measurement_noise_scale = 2.0;
+  const MonteCarloSummary noisy = SimulateFilter(m.model, m.P0, m.measurements, o);
+  ASSERT_EQ(noisy.status, Status::kSuccess) << noisy.message;
+  EXPECT_FALSE(noisy.consistent);
+  EXPECT_GE(noisy.nees_family_outside, 10);  // every record after the first updates
+  EXPECT_GT(noisy.records.back().nees, noisy.records.back().nees_family_upper);
+  // Two-sided: noise R / 2 in the simulation makes the errors smaller than the reference says.
+  o.measurement_noise_scale = 0.5;
+  const MonteCarloSummary quiet = SimulateFilter(m.model, m.P0, m.measurements, o);
+  ASSERT_EQ(quiet.status, Status::kSuccess) << quiet.message;
+  EXPECT_FALSE(quiet.consistent);
+  EXPECT_LT(quiet.records.back().nees, quiet.records.back().nees_family_lower);
+  // The truth paths are the same draws: at t = 0 (before any update) the NEES is unchanged.
+  EXPECT_EQ(noisy.records.front().nees, good.records.front().nees);
+  MonteCarloOptions bad = Options(10);
+  bad.measurement_noise_scale = 0.0;
+  EXPECT_THROW(SimulateFilter(m.model, m.P0, m.measurements, bad), InputError);
+}
+
+// The reference of the bundled 69-state GNSS model is the analysis covariance at every record
+// (the same Phi, Q_d, P0, R, fix epochs and outage): the updated record of each time to 1e-9.
+TEST(SimulateFilter, Ins69GnssReferenceIsTheAnalysisCovariance) {
+  const LoadedModel m = LoadModelFile(std::string(COVPROP_SOURCE_DIR) +
+                                      "/examples/models/ins69_gnss.yaml");
+  MonteCarloOptions o;
+  o.dt = 1.0;
+  o.duration = 1900;
+  o.runs = 1;
+  o.record_every = 9;
+  o.num_threads = 1;
+  const MonteCarloSummary r = SimulateFilter(m.model, m.P0, m.measurements, o);
+  ASSERT_EQ(r.status, Status::kSuccess) << r.message;
+  CovarianceAnalysisOptions a;
+  a.duration = 1900;
+  a.dt = 1.0;
+  a.record_interval = 9;
+  a.error_budget = false;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, a);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  size_t k = 0;
+  int compared = 0;
+  for (const MonteCarloRecord& rec : r.records) {
+    while (k + 1 < s.records.size() && s.records[k + 1].time <= rec.time) ++k;  // the last one
+    ASSERT_EQ(s.records[k].time, rec.time);
+    for (Eigen::Index i = 0; i < m.model.num_states(); ++i) {
+      const double want = s.records[k].sigma(i) * s.records[k].sigma(i);
+      EXPECT_NEAR(rec.propagated_variance(i), want, 1e-9 * want) << rec.time << " " << i;
+    }
+    ++compared;
+  }
+  EXPECT_EQ(compared, 213);
+}
+
+// Explicit times: the simulation's epochs are the analysis's (reference equal to its P).
+TEST(SimulateFilter, ExplicitTimesReferenceIsTheAnalysis) {
+  const LoadedModel m = LoadModelString(std::string(test::kWalkAndGmModel) + R"(measurements:
+  - {name: sum, states: {walk.x: 1.0, gm.y: 1.0}, sigma: 0.7, times: [0, 1.5, 2, 7.5]}
+  - {name: y, states: {gm.y: 1.0}, sigma: 0.2, period: 2.0, times: [2, 3]}
+)");
+  const MonteCarloSummary r = SimulateFilter(m.model, m.P0, m.measurements, Options(50));
+  ASSERT_EQ(r.status, Status::kSuccess) << r.message;
+  CovarianceAnalysisOptions a;
+  a.record_interval = 0.5;
+  a.error_budget = false;
+  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, a);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  EXPECT_EQ(s.updates[0].updates, 4);
+  EXPECT_EQ(s.updates[1].updates, 6);  // 2, 3, 4, 6, 8, 10
+  size_t k = 0;
+  for (const MonteCarloRecord& rec : r.records) {
+    while (k + 1 < s.records.size() && s.records[k + 1].time <= rec.time) ++k;
+    for (int i = 0; i < 2; ++i) {
+      const double want = s.records[k].sigma(i) * s.records[k].sigma(i);
+      EXPECT_NEAR(rec.propagated_variance(i), want, 1e-12 * want) << rec.time;
+    }
+  }
 }
 
 // Without measurements the filter run is the unaided one, bit for bit.

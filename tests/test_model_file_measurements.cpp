@@ -170,8 +170,47 @@ TEST(ModelFileMeasurements, InsKinds) {
   EXPECT_EQ(baro.rows[0].coefficients[0], -1.0);  // height is up, r.D down
   EXPECT_EQ(baro.R(0, 0), 4.0);
   const std::vector<std::string> kinds = MeasurementKinds();
-  EXPECT_EQ(kinds, (std::vector<std::string>{"height", "position_fix", "states", "velocity_fix",
-                                             "zupt"}));
+  EXPECT_EQ(kinds, (std::vector<std::string>{"heading", "height", "position_fix", "states",
+                                             "velocity_fix", "zupt"}));
+}
+
+// heading: the yaw error of the psi-angle form, -psi.D (psi is true minus computed).
+TEST(ModelFileMeasurements, HeadingKindMeasuresTheDownAttitudeError) {
+  const LoadedModel m = LoadModelString(kIns + R"(  - name: compass
+    kind: heading
+    sigma_deg: 0.5
+    period: 1
+)", "i.yaml");
+  ASSERT_EQ(m.measurements.size(), 1u);
+  const MeasurementSpec& h = m.measurements[0];
+  EXPECT_EQ(h.kind, "heading");
+  ASSERT_EQ(h.size(), 1);
+  ASSERT_EQ(h.rows[0].columns.size(), 1u);
+  EXPECT_EQ(m.model.states.name(h.rows[0].columns[0]), "nav.psi.D");
+  EXPECT_EQ(h.rows[0].coefficients[0], -1.0);
+  const double sigma = 0.5 * 3.14159265358979323846 / 180.0;
+  EXPECT_NEAR(h.R(0, 0), sigma * sigma, 1e-18);
+}
+
+TEST(ModelFileMeasurements, ExplicitTimesWithOrWithoutAPeriod) {
+  const LoadedModel m = Load(R"(  - name: a
+    states: {c.x: 1}
+    sigma: 1
+    times: [0, 1.5, 4]
+  - name: b
+    states: {c.x: 1}
+    sigma: 1
+    period: 2
+    times: [3]
+)");
+  const MeasurementSchedule& a = m.measurements[0].schedule;
+  EXPECT_EQ(a.period, 0.0);  // explicit times only
+  EXPECT_EQ(a.start, 0.0);
+  EXPECT_EQ(a.times, (std::vector<double>{0.0, 1.5, 4.0}));
+  const MeasurementSchedule& b = m.measurements[1].schedule;
+  EXPECT_EQ(b.period, 2.0);
+  EXPECT_EQ(b.start, 2.0);
+  EXPECT_EQ(b.times, (std::vector<double>{3.0}));
 }
 
 TEST(ModelFileMeasurements, ModelWithoutMeasurementsHasNone) {
@@ -244,6 +283,22 @@ TEST(ModelFileMeasurements, EveryErrorNamesFileLineAndKey) {
        "measurements[1].block", "no block named 'nope'", &kIns},
       {"  - name: z\n    kind: zupt\n    sigma: 1\n    sigma_horizontal: 3\n    period: 1\n", 13,
        "measurements[1].sigma_horizontal", "unknown key", &kIns},
+      {"  - name: z\n    kind: heading\n    sigma: 1\n    period: 1\n", 14,
+       "measurements[1].kind", "needs an ins block"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n    times: [1, 3, 2]\n", 16,
+       "measurements[1].times", "time 3 = 2 does not increase (previous 3)"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n    times: [-1]\n", 16,
+       "measurements[1].times", "time 1 must be finite and >= 0, got -1"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n    times: []\n", 16,
+       "measurements[1].times", "non-empty list"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n    times: 3\n", 16,
+       "measurements[1].times", "non-empty list"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n    times: [1, x]\n", 16,
+       "measurements[1].times", "number"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n    times: [1]\n    start: 2\n", 17,
+       "measurements[1].start", "start belongs to period"},
+      {"  - name: z\n    states: {c.x: 1}\n    sigma: 1\n", 13, "measurements[1].period",
+       "period or times"},
   };
   for (const BadCase& c : cases) {
     const std::string yaml = *c.base + (c.base == &kBase ? "measurements:\n" : "") + c.text;

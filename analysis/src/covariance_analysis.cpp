@@ -148,16 +148,16 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
   scalar.SetConsider(s.consider_states);
   long long next_epoch = epochs.empty() ? -1 : steps + 1;
   for (const Epochs& e : epochs)
-    if (e.next <= e.last) next_epoch = std::min(next_epoch, e.next);
+    if (e.Pending()) next_epoch = std::min(next_epoch, e.Next());
   auto update = [&](long long k, bool record) -> bool {
     const double t = dt * static_cast<double>(k);
     bool updated = false;
     next_epoch = steps + 1;
     for (size_t i = 0; i < epochs.size(); ++i) {
       Epochs& e = epochs[i];
-      if (e.next == k && e.next <= e.last) {
+      if (e.Due(k)) {
         const MeasurementSpec& m = *e.spec;
-        const double tj = m.schedule.start + static_cast<double>(e.j) * m.schedule.period;
+        const double tj = e.Take();
         if (m.schedule.InOutage(tj)) {
           ++s.updates[i].skipped;
         } else {
@@ -191,10 +191,8 @@ CovarianceAnalysisSummary Run(Input& in, const CovarianceAnalysisOptions& o) {
           }
           ++s.updates[i].updates;
         }
-        e.next += e.every;
-        ++e.j;
       }
-      if (e.next <= e.last) next_epoch = std::min(next_epoch, e.next);
+      if (e.Pending()) next_epoch = std::min(next_epoch, e.Next());
     }
     if (updated && record)
       s.records.push_back(

@@ -162,11 +162,9 @@ CovarianceAnalysisSummary RunDesign(Input& truth, const LoadedModel& design,
     bool updated = false;
     for (size_t i = 0; i < epochs.size(); ++i) {
       Epochs& e = epochs[i];
-      if (!(e.next == k && e.next <= e.last)) continue;
+      if (!e.Due(k)) continue;
       const MeasurementSpec& m = *e.spec;
-      const double tj = m.schedule.start + static_cast<double>(e.j) * m.schedule.period;
-      e.next += e.every;
-      ++e.j;
+      const double tj = e.Take();
       if (m.schedule.InOutage(tj)) {
         ++s.updates[i].skipped;
         continue;

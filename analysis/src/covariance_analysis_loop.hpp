@@ -4,6 +4,7 @@
 /// filter on a truth model) share: the resolved input, the update epochs, the option checks.
 /// Private to analysis/src.
 
+#include <algorithm>
 #include <memory>
 #include <optional>
 #include <string>
@@ -35,14 +36,44 @@ struct Input {
   const std::vector<MeasurementSpec>* measurements = nullptr;  // the model file's, if any
 };
 
-// One measurement's epochs on the step grid: steps first, first + every, ... <= last, the
-// j-th at time start + j period (what the outages are compared with).
+// One measurement's epochs on the step grid: the periodic ones (steps first, first + every, ...
+// <= last, the j-th at time start + j period, what the outages are compared with) merged with
+// the explicit times (steps `extra_steps`, times `extra_times`); one epoch per step.
 struct Epochs {
   const MeasurementSpec* spec = nullptr;
   long long first = 0, every = 1, last = -1, next = 0;
   long long j = 0;  // index of `next`
+  std::vector<long long> extra_steps;
+  std::vector<double> extra_times;
+  size_t je = 0;  // index of the next explicit epoch
   std::unique_ptr<JosephUpdater> full;  // a full R; diagonal R: the scalar updater
   Matrix H;                             // dense H (full R only)
+
+  bool Pending() const { return next <= last || je < extra_steps.size(); }
+  // The step of the next epoch (Pending() must hold).
+  long long Next() const {
+    const long long periodic = next <= last ? next : -1;
+    const long long extra = je < extra_steps.size() ? extra_steps[je] : -1;
+    return periodic < 0 ? extra : extra < 0 ? periodic : std::min(periodic, extra);
+  }
+  bool Due(long long k) const { return Pending() && Next() == k; }
+  // Takes the epoch at step Next(): its time (the periodic one when both fall on this step).
+  double Take() {
+    const long long k = Next();
+    double t = 0.0;
+    bool have = false;
+    if (je < extra_steps.size() && extra_steps[je] == k) {
+      t = extra_times[je++];
+      have = true;
+    }
+    if (next <= last && next == k) {
+      t = spec->schedule.start + static_cast<double>(j) * spec->schedule.period;
+      next += every;
+      ++j;
+      have = true;
+    }
+    return have ? t : 0.0;
+  }
 };
 
 /// The consider states of the options (a state or a whole block per name), increasing.

@@ -61,19 +61,35 @@ std::vector<Epochs> ScheduleUpdates(const Input& in, const CovarianceAnalysisOpt
     Epochs e;
     e.spec = &m;
     const std::string what = "measurement '" + m.name + "': ";
-    e.every = WholeSteps(sc.period, s.dt);
-    if (e.every < 0)
-      Fail(what + "period " + Fmt(sc.period) + " must be a whole number (>= 1) of dt " +
-           Fmt(s.dt) + " steps (update epochs lie on the step grid)");
-    e.first = sc.start == 0.0 ? 0 : WholeSteps(sc.start, s.dt);
-    if (e.first < 0)
-      Fail(what + "start " + Fmt(sc.start) + " must be a whole number of dt " + Fmt(s.dt) +
-           " steps (update epochs lie on the step grid)");
-    e.last = s.steps;
-    if (std::isfinite(sc.stop) && e.first <= s.steps) {
-      const double span = (sc.stop - sc.start) / sc.period;  // epochs after the first
-      const long long count = static_cast<long long>(std::floor(span + 1e-9));
-      e.last = std::min(e.last, e.first + count * e.every);
+    if (sc.period > 0) {
+      e.every = WholeSteps(sc.period, s.dt);
+      if (e.every < 0)
+        Fail(what + "period " + Fmt(sc.period) + " must be a whole number (>= 1) of dt " +
+             Fmt(s.dt) + " steps (update epochs lie on the step grid)");
+      e.first = sc.start == 0.0 ? 0 : WholeSteps(sc.start, s.dt);
+      if (e.first < 0)
+        Fail(what + "start " + Fmt(sc.start) + " must be a whole number of dt " + Fmt(s.dt) +
+             " steps (update epochs lie on the step grid)");
+      e.last = s.steps;
+      if (std::isfinite(sc.stop) && e.first <= s.steps) {
+        const double span = (sc.stop - sc.start) / sc.period;  // epochs after the first
+        const long long count = static_cast<long long>(std::floor(span + 1e-9));
+        e.last = std::min(e.last, e.first + count * e.every);
+      }
+    } else {
+      e.first = 0;
+      e.last = -1;  // explicit times only
+    }
+    // Explicit times: on the grid, within stop and the duration; a step is taken once.
+    for (const double t : sc.times) {
+      if (t > sc.stop || t > s.duration * (1 + 1e-12)) break;
+      const long long k = t == 0.0 ? 0 : WholeSteps(t, s.dt);
+      if (k < 0)
+        Fail(what + "time " + Fmt(t) + " must be a whole number of dt " + Fmt(s.dt) +
+             " steps (update epochs lie on the step grid)");
+      if (!e.extra_steps.empty() && e.extra_steps.back() == k) continue;
+      e.extra_steps.push_back(k);
+      e.extra_times.push_back(t);
     }
     e.next = e.first;
     if (!m.DiagonalR()) {

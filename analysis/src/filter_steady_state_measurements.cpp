@@ -31,6 +31,9 @@ PeriodicMeasurements PeriodicModelMeasurements(const LoadedModel& model) {
   out.period = model.measurements.front().schedule.period;
   Eigen::Index rows = 0;
   for (const MeasurementSpec& m : model.measurements) {
+    if (!(m.schedule.period > 0))
+      throw InputError(where + ": measurement '" + m.name +
+                       "' has explicit times only: the steady state needs a period");
     if (!Same(m.schedule.period, out.period))
       throw InputError(where + ": measurement '" + m.name + "': period " +
                        Fmt(m.schedule.period) + " differs from '" +
@@ -60,6 +63,8 @@ PeriodicMeasurements PeriodicModelMeasurements(const LoadedModel& model) {
                              " is ignored (the steady state assumes updates forever)");
     if (!sc.outages.empty())
       out.warnings.push_back(what + "outages are ignored (the steady state)");
+    if (!sc.times.empty())
+      out.warnings.push_back(what + "explicit times are ignored (the steady state)");
   }
   return out;
 }

@@ -1,10 +1,12 @@
 #include "covprop/analysis/monte_carlo.hpp"
 #include "covprop/core/error.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <random>
 #include <stdexcept>
 
@@ -98,6 +100,9 @@ bool MonteCarloOptions::IsValid(std::string* error) const {
     return fail("confidence must be in (0, 1), got " + std::to_string(confidence));
   if (!(rank_tolerance >= 0 && rank_tolerance < 1))
     return fail("rank_tolerance must be in [0, 1)");
+  if (!std::isfinite(measurement_noise_scale) || !(measurement_noise_scale > 0))
+    return fail("measurement_noise_scale must be a finite number > 0, got " +
+                std::to_string(measurement_noise_scale));
   return internal::ValidThreadCount(num_threads, error);
 }
 
@@ -126,20 +131,38 @@ void AddUpdateEvents(const std::vector<MeasurementSpec>& measurements, double dt
   for (size_t i = 0; i < measurements.size(); ++i) {
     const MeasurementSpec& m = measurements[i];
     const MeasurementSchedule& sc = m.schedule;
-    for (long long j = 0;; ++j) {
-      const double t = sc.start + static_cast<double>(j) * sc.period;
-      if (t > sc.stop || t > static_cast<double>(p->steps) * dt * (1 + 1e-12)) break;
+    // The periodic epochs, then the explicit times (an epoch both give is taken once).
+    std::vector<long long> periodic;  // increasing
+    long long last_extra = -1;
+    auto add = [&](double t, bool extra) {
       const double ratio = t / dt;
       const long long step = std::llround(ratio);
       if (std::abs(ratio - static_cast<double>(step)) > 1e-9 * std::max(1.0, ratio))
         throw InputError("measurement '" + m.name + "': epoch t = " + std::to_string(t) +
                          " s is not a whole number of dt steps");
-      if (sc.InOutage(t)) continue;
+      if (extra) {
+        if (step == last_extra || std::binary_search(periodic.begin(), periodic.end(), step))
+          return;
+        last_extra = step;
+      } else {
+        periodic.push_back(step);
+      }
+      if (sc.InOutage(t)) return;
       p->events.push_back({step, i});
       cells += static_cast<double>(n) * static_cast<double>(m.size());
       if (cells > static_cast<double>(1 << 26))
         throw InputError("the Kalman gains of all update epochs need too much memory: simulate "
                          "a shorter duration");
+    };
+    const double end = static_cast<double>(p->steps) * dt * (1 + 1e-12);
+    for (long long j = 0; sc.period > 0; ++j) {
+      const double t = sc.start + static_cast<double>(j) * sc.period;
+      if (t > sc.stop || t > end) break;
+      add(t, false);
+    }
+    for (const double t : sc.times) {
+      if (t > sc.stop || t > end) break;
+      add(t, true);
     }
     p->H.push_back(m.DenseH(n));
     p->R_root.push_back(PsdSquareRoot(m.R, "R of measurement '" + m.name + "'"));
@@ -467,6 +490,20 @@ MonteCarloSummary SummarizeImpl(const LinearModel& model, const Matrix& P0,
   const double chi_lo = ChiSquareQuantile(0.5 * (1 - c), N) / N;
   const double chi_hi = ChiSquareQuantile(0.5 * (1 + c), N) / N;
   const double z = NormalQuantile(0.5 * (1 + c));
+  // chi-square(N d)/N bounds at level `level`, computed once per (rank, level).
+  std::map<std::pair<int, double>, std::pair<double, double>> nees_cache;
+  auto nees_bounds = [&](int rank, double level) -> const std::pair<double, double>& {
+    auto it = nees_cache.find({rank, level});
+    if (it == nees_cache.end()) {
+      const double Nd = N * rank;
+      it = nees_cache
+               .emplace(std::make_pair(rank, level),
+                        std::make_pair(ChiSquareQuantile(0.5 * (1 - level), Nd) / N,
+                                       ChiSquareQuantile(0.5 * (1 + level), Nd) / N))
+               .first;
+    }
+    return it->second;
+  };
   for (size_t r = 0; r < p.record_steps.size(); ++r) {
     MonteCarloRecord rec;
     rec.step = p.record_steps[r];
@@ -491,15 +528,29 @@ MonteCarloSummary SummarizeImpl(const LinearModel& model, const Matrix& P0,
     }
     rec.rank = ref.rank[r];
     if (rec.rank > 0) {
-      const double Nd = N * rec.rank;
       rec.nees = sums.nees[r].Value() * rec.rank / N;
-      rec.nees_lower = ChiSquareQuantile(0.5 * (1 - c), Nd) / N;
-      rec.nees_upper = ChiSquareQuantile(0.5 * (1 + c), Nd) / N;
+      const auto& [lower, upper] = nees_bounds(rec.rank, c);
+      rec.nees_lower = lower;
+      rec.nees_upper = upper;
       ++result.nees_checked;
       if (rec.nees < rec.nees_lower || rec.nees > rec.nees_upper) ++result.nees_outside;
     }
     result.records.push_back(std::move(rec));
   }
+  // The family-wise check: each record at level 1 - (1 - c) / (records checked).
+  if (result.nees_checked > 0) {
+    result.nees_fraction_outside = static_cast<double>(result.nees_outside) /
+                                   static_cast<double>(result.nees_checked);
+    const double family = 1 - (1 - c) / static_cast<double>(result.nees_checked);
+    for (MonteCarloRecord& rec : result.records) {
+      if (rec.rank <= 0) continue;
+      const auto& [lower, upper] = nees_bounds(rec.rank, family);
+      rec.nees_family_lower = lower;
+      rec.nees_family_upper = upper;
+      if (rec.nees < lower || rec.nees > upper) ++result.nees_family_outside;
+    }
+  }
+  result.consistent = result.nees_family_outside == 0;
   return result;
 }
 
@@ -527,6 +578,10 @@ MonteCarloSummary SimulateImpl(const LinearModel& model, const Matrix& P0,
     return finish(Status::kOverflow, "the propagated covariance became non-finite");
   const Matrix S0 = PsdSquareRoot(p.P0, "P0");
   const Matrix Sd = PsdSquareRoot(p.Qd, "Qd");
+  // A mismodelled R (options.measurement_noise_scale != 1): the truth's noise, not the gains.
+  std::vector<Matrix> noise_root = p.R_root;
+  if (options.measurement_noise_scale != 1.0)
+    for (Matrix& root : noise_root) root *= std::sqrt(options.measurement_noise_scale);
 
   std::atomic<bool> overflow{false}, cancelled{false};
   tbb::enumerable_thread_specific<MonteCarloSums> partial([&] { return EmptySums(p, n); });
@@ -565,10 +620,10 @@ MonteCarloSummary SimulateImpl(const LinearModel& model, const Matrix& P0,
         // z = H x + v, x_hat += K (z - H x_hat): the estimation error is x - x_hat.
         for (; event < p.events.size() && p.events[event].first == k; ++event) {
           const size_t m = p.events[event].second;
-          v.resize(p.R_root[m].cols());
+          v.resize(noise_root[m].cols());
           noise.Fill(&v);
           innovation.noalias() = p.H[m] * (x - xh);
-          innovation.noalias() += p.R_root[m] * v;
+          innovation.noalias() += noise_root[m] * v;
           xh.noalias() += ref.gains[event] * innovation;
         }
         if (rec < p.record_steps.size() && k == p.record_steps[rec]) {

@@ -29,6 +29,9 @@ constexpr InsKind kInsKinds[] = {
     {"zupt", {"v.N", "v.E", "v.D"}, 3, 1.0, false},
     // Height is up: h = -D, so an error in height is -r.D.
     {"height", {"r.D", "", ""}, 1, -1.0, false},
+    // psi is true minus computed attitude (psi' = -C_b^n eps, docs/imu-ins-models.md), so the
+    // computed yaw's error of a level vehicle is -psi.D.
+    {"heading", {"psi.D", "", ""}, 1, -1.0, false},
 };
 
 const InsKind* FindInsKind(const std::string& kind) {
@@ -174,12 +177,37 @@ void Assembler::Measurement(MapReader& r) {
   }
   for (Eigen::Index i = 0; i < rows; ++i) m.R(i, i) += white[static_cast<size_t>(i)];
 
-  // Schedule.
+  // Schedule: a period (with start), explicit times, or both.
   MeasurementSchedule& s = m.schedule;
-  if (r.QuantityKey("period", false).empty()) r.Get("period");  // reports it missing
-  s.period = *r.PositiveQuantity("period");
-  s.start = r.Quantity("start").value_or(s.period);
-  if (!(s.start >= 0)) r.Fail(r.QuantityKey("start", false), "must be >= 0, got " + Num(s.start));
+  const bool has_period = !r.QuantityKey("period", false).empty();
+  if (!has_period && !r.Has("times"))
+    r.Fail("period", "missing (a measurement needs period or times)");
+  if (has_period) {
+    s.period = *r.PositiveQuantity("period");
+    s.start = r.Quantity("start").value_or(s.period);
+    if (!(s.start >= 0))
+      r.Fail(r.QuantityKey("start", false), "must be >= 0, got " + Num(s.start));
+  } else {
+    s.period = 0.0;
+    s.start = 0.0;
+    if (!r.QuantityKey("start", false).empty())
+      r.Fail(r.QuantityKey("start", false), "start belongs to period (times are absolute)");
+  }
+  if (r.Has("times")) {
+    const YAML::Node list = r.Get("times");
+    if (!list.IsSequence() || list.size() == 0)
+      r.FailNode(list, "times", "expected a non-empty list of times [s]");
+    for (size_t k = 0; k < list.size(); ++k) {
+      const double t = r.NumberOf(list[k], "times");
+      if (!(t >= 0) || !std::isfinite(t))
+        r.FailNode(list[k], "times", "time " + std::to_string(k + 1) + " must be finite and >= 0, got " + Num(t));
+      if (!s.times.empty() && !(t > s.times.back()))
+        r.FailNode(list[k], "times",
+                   "time " + std::to_string(k + 1) + " = " + Num(t) +
+                       " does not increase (previous " + Num(s.times.back()) + ")");
+      s.times.push_back(t);
+    }
+  }
   if (const auto stop = r.Quantity("stop")) {
     s.stop = *stop;
     if (!(s.stop >= s.start))
@@ -202,7 +230,7 @@ void Assembler::Measurement(MapReader& r) {
     }
   }
   r.Finish("a measurement takes name, kind, block, states, add, rows, sigma (sigma_horizontal, "
-           "sigma_vertical), R, period, start, stop, outages");
+           "sigma_vertical), R, period, start, times, stop, outages");
   out_.measurements.push_back(std::move(m));
 }
 

@@ -26,8 +26,8 @@ set_tests_properties(covprop_install PROPERTIES
 
 # Every stand-alone example project is configured against the installed prefix only, built and
 # run: examples/consumer (solves two seed examples and prints "consumer: OK"), examples/ekf_predict
-# (a filter's predict/update loop) and examples/gnss_ins_covariance (the 69-state INS, aided and
-# unaided). A run passes on exit status 0 and, where given, its PASS_REGEX.
+# (a filter's predict/update loop), examples/gnss_ins_covariance (the 69-state INS, aided and
+# unaided) and examples/aided_ins (ins69_gnss.yaml through AnalyzeCovariance, "aided_ins: OK"). A run passes on exit status 0 and, where given, its PASS_REGEX.
 function(covprop_add_example_test name exe pass_regex)
   set(src "${PROJECT_SOURCE_DIR}/examples/${name}")
   set(bin "${CMAKE_BINARY_DIR}/install-test-${name}")
@@ -64,3 +64,4 @@ endfunction()
 covprop_add_example_test(consumer app "consumer: OK")
 covprop_add_example_test(ekf_predict ekf_predict "")
 covprop_add_example_test(gnss_ins_covariance gnss_ins_covariance "")
+covprop_add_example_test(aided_ins aided_ins "aided_ins: OK")

@@ -50,6 +50,11 @@ struct MonteCarloOptions {
   /// Eigenvalues of P_k below rank_tolerance * max eigenvalue count as zero in the NEES
   /// (default 1e-10).
   double rank_tolerance = 1e-10;
+  /// SimulateFilter() only: the simulated measurement noise has covariance
+  /// `measurement_noise_scale` · R while the filter's gains and the reference use R. 1
+  /// (default) simulates the model; another value (finite > 0) a filter that mismodels R, e.g.
+  /// to show that the check detects it.
+  double measurement_noise_scale = 1.0;
   /// Threads for the runs: 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k.
   /// The results do not depend on it.
   int num_threads = 0;
@@ -58,7 +63,7 @@ struct MonteCarloOptions {
   CancellationToken cancel;
 
   /// False (and a one-line reason naming the field in *error, if not null) for a value
-  /// outside the ranges above, runs > 2^40, first_run > 2^50, duration / dt > 1e9 steps or
+  /// outside the ranges above, measurement_noise_scale not finite > 0, runs > 2^40, first_run > 2^50, duration / dt > 1e9 steps or
   /// num_threads < 0.
   bool IsValid(std::string* error) const;
 };
@@ -102,6 +107,9 @@ struct MonteCarloRecord {
   int rank = 0;                     ///< d: rank of P_k used by the NEES
   double nees = 0.0;                ///< ensemble NEES ε̄ (per run, not normalized by d)
   double nees_lower = 0.0, nees_upper = 0.0;  ///< chi-square(N d)/N bounds on ε̄
+  /// The same bounds at the per-record level 1 - (1 - c) / nees_checked (Bonferroni): the
+  /// family-wise test of MonteCarloSummary::consistent.
+  double nees_family_lower = 0.0, nees_family_upper = 0.0;
 };
 
 /// Result of Simulate() or Summarize().
@@ -117,6 +125,15 @@ struct MonteCarloSummary {
   long long variances_checked = 0, variances_outside = 0;
   long long means_outside = 0;
   long long nees_checked = 0, nees_outside = 0;
+  /// nees_outside / nees_checked (0 without a check): about 1 - c when the covariance is right.
+  double nees_fraction_outside = 0.0;
+  /// The global check, free of the multiple-testing problem of the counts above: how many
+  /// records' NEES lie outside their family-wise bounds (nees_family_lower/upper, level
+  /// 1 - (1 - c)/nees_checked each), and `consistent` = none does. Under the hypothesis that the
+  /// covariance is right, P(consistent = false) <= 1 - c whatever the correlation between the
+  /// records (docs/analysis.md#monte-carlo-validation-of-the-filter).
+  long long nees_family_outside = 0;
+  bool consistent = true;
   double seconds = 0.0;              ///< simulation time
   std::vector<std::string> warnings;
   MonteCarloSums sums;               ///< the mergeable sums the statistics came from
@@ -149,7 +166,9 @@ MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
 MonteCarloSummary SimulateFilter(const LinearModel& model, const Matrix& P0,
                                  const std::vector<MeasurementSpec>& measurements,
                                  const MonteCarloOptions& options);
-/// Summarize() for the sums of SimulateFilter() shards.
+/// Summarize() for the sums of SimulateFilter() shards. The model, P0 and measurements must be
+/// the shards' (their sums are normalized by the shards' own reference covariance, so other
+/// ones would only relabel them, not test them).
 MonteCarloSummary SummarizeFilter(const LinearModel& model, const Matrix& P0,
                                   const std::vector<MeasurementSpec>& measurements,
                                   const MonteCarloOptions& options, const MonteCarloSums& sums);

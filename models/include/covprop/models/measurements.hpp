@@ -6,7 +6,8 @@
 ///
 ///     z_k = H x(t_k) + v_k,   E[v_k v_kᵀ] = R,   t_k = start, start + period, ... <= stop
 ///
-/// with no update at a t_k inside any outage [t0, t1] (ends included).
+/// and/or at explicit times, with no update at a t_k inside any outage [t0, t1] (ends
+/// included).
 
 #include <limits>
 #include <string>
@@ -24,11 +25,14 @@ struct MeasurementRow {
   std::vector<double> coefficients;
 };
 
-/// When a measurement is taken: start, start + period, start + 2 period, ... while the time is
-/// <= stop (and within the analysis), except inside an outage.
+/// When a measurement is taken: start, start + period, start + 2 period, ... (none when period
+/// is 0) and the explicit `times`, while the time is <= stop (and within the analysis), except
+/// inside an outage. An epoch that both give (the same dt step) is taken once.
 struct MeasurementSchedule {
-  double period = 1.0;  ///< [s], > 0
-  double start = 1.0;   ///< [s], >= 0 (the file's default: the period)
+  double period = 1.0;  ///< [s], > 0; 0: no periodic epochs (explicit times only)
+  double start = 1.0;   ///< [s], >= 0 (the file's default: the period; 0 without a period)
+  /// Explicit epochs [s], >= 0 and increasing (the file's `times:`); may be empty.
+  std::vector<double> times;
   /// [s], >= start; infinity: until the end of the analysis.
   double stop = std::numeric_limits<double>::infinity();
   /// Closed intervals [t0, t1] (t0 <= t1) without updates, in file order.
@@ -46,7 +50,7 @@ struct MeasurementSchedule {
 struct MeasurementSpec {
   std::string name;  ///< unique among the model's measurements
   /// How it was given: "states" (states/add or rows), "position_fix", "velocity_fix", "zupt",
-  /// "height".
+  /// "height", "heading".
   std::string kind;
   std::vector<MeasurementRow> rows;  ///< m rows of H (m >= 1)
   Matrix R;                          ///< m x m, symmetric positive definite, SI units squared
