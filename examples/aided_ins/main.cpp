@@ -4,8 +4,11 @@
 //   1. the horizontal position sigma before, inside and after the outage (the sawtooth's
 //      predicted and updated values at the fixes around it);
 //   2. the three largest error-budget sources of the north position at the end of the outage;
-//   3. design versus truth: a 15-state filter (navigation, accelerometer bias, gyro drift)
-//      running on the 69-state truth: the true sigma against the one the filter believes.
+//   3. design versus truth: a filter that models only the accelerometer bias and the gyro drift
+//      (its other sensor errors perfectly known, zero P0: 15 of its 69 states uncertain) and
+//      takes the gyro's angle random walk from an optimistic datasheet (0.05 instead of
+//      0.1 deg/sqrt(h)), running on the 69-state truth: the true sigma against the one the
+//      filter believes, and against the full filter's.
 // Prints "aided_ins: OK" when the figures behave as they must (exit 1 otherwise).
 
 #include <algorithm>
@@ -21,8 +24,9 @@
 
 namespace {
 
-// The design filter: the truth's ins block with only the accelerometer bias and the gyro drift
-// (same block and state names, so the states match the truth's by name), the same fixes.
+// The design filter: the truth's blocks (same block and state names, so the states match the
+// truth's by name) with only the accelerometer bias and the gyro drift uncertain, half the
+// truth's angle random walk, the same fixes.
 const char* kDesign = R"(name: ins15_gnss_design
 dt: 1.0
 blocks:
@@ -41,7 +45,7 @@ blocks:
   - name: gyro
     type: gyroscope
     drift: {process: random_constant, sigma0_deg_per_h: 1.0}
-    white_noise_deg_per_sqrt_h: 0.1
+    white_noise_deg_per_sqrt_h: 0.05
 measurements:
   - name: gnss
     kind: position_fix
@@ -75,7 +79,7 @@ int main(int argc, char** argv) {
     o.duration = 2400;       // s: the outage and ten minutes after it
     o.dt = 1.0;              // s: the file's step; the fixes are every step
     o.record_interval = 1;   // a record at every fix: every tooth of the sawtooth
-    o.budget_every_records = 60;
+    o.budget_every_records = 13;  // a budget epoch every 13 s: one at 1859 s, inside the outage
     const covprop::CovarianceAnalysisSummary s = covprop::AnalyzeCovariance(truth, o);
     if (s.status != covprop::Status::kSuccess) {
       std::fprintf(stderr, "aided_ins: analysis failed: %s\n", s.message.c_str());
@@ -141,14 +145,14 @@ int main(int argc, char** argv) {
       if (dv.records[k].time == 1859) in = k;
     const double true_sigma = dv.records[in].sigma(dn);
     const double believed = dv.believed_records[in].sigma(dn);
-    std::printf("aided_ins: design (%zu states) on the truth (%lld states), nav.r.N at t = 1859 s: "
-                "true sigma %.3f m, believed by the filter %.3f m, full 69-state filter %.3f m\n",
-                dv.state_names.size(), static_cast<long long>(truth.num_states()), true_sigma,
-                believed, inside->sigma(north));
+    std::printf("aided_ins: design filter (bias and drift only, half the ARW) on the truth, "
+                "nav.r.N at t = 1859 s: true sigma %.3f m, believed by the filter %.3f m, the "
+                "full filter's %.3f m\n",
+                true_sigma, believed, inside->sigma(north));
 
     const bool ok = Horizontal(*inside, north) > Horizontal(*before, north) &&
                     Horizontal(*back_updated, north) < Horizontal(*back_predicted, north) &&
-                    true_sigma >= inside->sigma(north) * (1 - 1e-9);
+                    true_sigma >= inside->sigma(north) * (1 - 1e-9) && believed < true_sigma;
     if (!ok) {
       std::fprintf(stderr, "aided_ins: the figures are not as expected\n");
       return 1;
