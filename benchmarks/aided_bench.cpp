@@ -123,6 +123,7 @@ void RunAidedUpdateParts(benchmark::State& state) {
   long long updates = 0;
   for (auto _ : state) {
     P = P0;
+    const double before = gain_s + rank_one_s;
     for (int rep = 0; rep < 8; ++rep) {
       const auto t0 = std::chrono::steady_clock::now();
       u.setZero();
@@ -145,7 +146,7 @@ void RunAidedUpdateParts(benchmark::State& state) {
       ++updates;
     }
     benchmark::DoNotOptimize(P.data());
-    state.SetIterationTime(gain_s + rank_one_s);
+    state.SetIterationTime(gain_s + rank_one_s - before);  // this iteration's 8 updates
   }
   const double nd = static_cast<double>(n), per = 1e9 / static_cast<double>(updates);
   state.counters["gain_ns"] = gain_s * per;
