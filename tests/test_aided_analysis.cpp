@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "covprop/analysis/covariance_analysis.hpp"
+#include "covprop/analysis/filter_steady_state.hpp"
 #include "covprop/core/error.hpp"
 #include "covprop/models/model_file.hpp"
 #include "walk_and_gm_model.hpp"
@@ -403,6 +404,14 @@ TEST(AidedAnalysisTimes, TimesAndPeriodMergeAndStopApplies) {
   EXPECT_EQ(s.updates[0].updates, 6);  // 1, 2, 3.5, 4, 6, 8
   const double s0 = 4.0, r = 0.25;
   EXPECT_LE(Rel(s.P(0, 0), s0 * r / (r + 6 * s0)), 1e-12);
+  // The steady state needs a period: times only is an error, times beside a period a warning.
+  EXPECT_THROW(PeriodicModelMeasurements(LoadModelString(RandomConstant("    times: [1.0]\n"))),
+               InputError);
+  const PeriodicMeasurements pm = PeriodicModelMeasurements(m);
+  EXPECT_EQ(pm.period, 2.0);
+  bool warned = false;
+  for (const std::string& w : pm.warnings) warned |= w.find("explicit times are ignored") != std::string::npos;
+  EXPECT_TRUE(warned);
   // Off the grid (dt 0.25).
   const LoadedModel off = LoadModelString(RandomConstant("    times: [1.0, 2.1]\n"));
   try {

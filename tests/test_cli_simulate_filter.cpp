@@ -202,6 +202,15 @@ TEST_F(CliSimulateFilterTest, SimulateRunsTheFilterOnAModelWithMeasurements) {
   EXPECT_EQ(JsonNumber(r.out, "variances_checked"), 42);
   EXPECT_LE(JsonNumber(r.out, "variances_outside"), 3);
   EXPECT_LE(JsonNumber(r.out, "nees_outside"), 2);
+  // The global check and the per-record NEES.
+  EXPECT_TRUE(Contains(r.out, "\"consistent\": true")) << r.out;
+  EXPECT_EQ(JsonNumber(r.out, "nees_family_outside"), 0);
+  EXPECT_EQ(JsonNumber(r.out, "nees_fraction_outside"), JsonNumber(r.out, "nees_outside") / 21);
+  EXPECT_TRUE(Contains(r.out, "\"nees_records\": [{\"time\": 0, \"rank\": 2, \"nees\": "))
+      << r.out;
+  const RunResult text = Run({"simulate", aided, "--runs", "300", "--duration", "10"});
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_TRUE(Contains(text.out, "): consistent (0 outside)")) << text.out;
   // A shard of the same ensemble, and the unaided paths with --no-updates.
   const RunResult shard = Run({"simulate", aided, "--runs", "500", "--first-run", "2000",
                                "--duration", "10", "--json"});

@@ -53,12 +53,13 @@ struct PeriodicMeasurements {
   std::vector<std::string> measurement_names;  ///< the model file's, in file order
   double period = 0.0;                         ///< the common period [s]
   /// What the steady state leaves out: a start other than 0 or the period, a finite stop,
-  /// outages (one line each).
+  /// outages, explicit times (one line each).
   std::vector<std::string> warnings;
 };
 
 /// The measurements of `model` taken every common period. Throws covprop::InputError when the
-/// model has no measurements, when their periods differ (to 1e-9 relative; a steady state of
+/// model has no measurements, when one has explicit times only (no period), when their periods
+/// differ (to 1e-9 relative; a steady state of
 /// several periods is periodic, not one Riccati equation), or, for a `time: discrete` model,
 /// when the period is not its `dt:`.
 PeriodicMeasurements PeriodicModelMeasurements(const LoadedModel& model);
