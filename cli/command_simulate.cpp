@@ -1,6 +1,7 @@
 /// \file
 /// `covprop simulate MODEL.yaml --runs N --duration T [--dt DT] [--seed S] [--first-run K]
-/// [--record-every K] [--no-updates] [--json] [--csv FILE] [--plot FILE.png]`: a Monte Carlo
+/// [--record-every K] [--no-updates] [--measurement-noise-scale K] [--json] [--csv FILE]
+/// [--plot FILE.png]`: a Monte Carlo
 /// ensemble of the model against its propagated covariance (covprop/analysis/monte_carlo.hpp,
 /// docs/reliability.md); with measurements, the Kalman filter's estimation errors against the
 /// aided covariance (docs/analysis.md#monte-carlo-validation-of-the-filter). Prints a short
@@ -34,7 +35,7 @@ namespace {
 struct SimulateArgs {
   std::string model_path;
   std::string runs_text, duration_text, dt_text, seed_text = "1", first_run_text = "0";
-  std::string record_every_text;
+  std::string record_every_text, noise_scale_text;
   std::string csv, plot;
   bool json = false;
   bool no_updates = false;
@@ -121,6 +122,9 @@ int RunSimulate(const SimulateArgs& a) {
     const long long seed = ParseCount(a.seed_text, "--seed", 0);
     o.seed = static_cast<std::uint64_t>(seed);
   }
+  if (!a.noise_scale_text.empty())
+    o.measurement_noise_scale =
+        ParsePositive(a.noise_scale_text, "--measurement-noise-scale", false);
   if (!a.csv.empty()) CheckOutputPath(a.csv, "--csv");
   if (!a.plot.empty()) CheckOutputPath(a.plot, "--plot");
   const LoadedModel m = [&] {
@@ -241,6 +245,9 @@ CommandAction SetupSimulate(CLI::App* cmd) {
   cmd->add_option("--plot", args->plot, "plot ensemble against propagated sigma (PNG, gnuplot)")
       ->check(NonEmptyFileName);
   cmd->add_flag("--json", args->json, "print a JSON summary on standard output");
+  cmd->add_option("--measurement-noise-scale", args->noise_scale_text,
+                  "simulate measurement noise of covariance K R while the filter uses R "
+                  "(default 1; a mismodelled filter, to see the check fail)");
   cmd->add_flag("--no-updates", args->no_updates,
                 "ignore the model's measurements (the unaided paths, without a filter)");
   cmd->footer("Exit status: 0 done, 1 failure (diverged), 2 bad input, 130 interrupted.");

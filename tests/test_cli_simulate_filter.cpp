@@ -211,6 +211,15 @@ TEST_F(CliSimulateFilterTest, SimulateRunsTheFilterOnAModelWithMeasurements) {
   const RunResult text = Run({"simulate", aided, "--runs", "300", "--duration", "10"});
   ASSERT_EQ(text.code, 0) << text.err;
   EXPECT_TRUE(Contains(text.out, "): consistent (0 outside)")) << text.out;
+  const RunResult noisy = Run({"simulate", aided, "--runs", "300", "--duration", "10",
+                               "--measurement-noise-scale", "2"});
+  ASSERT_EQ(noisy.code, 0) << noisy.err;
+  EXPECT_TRUE(Contains(noisy.out, "): NOT consistent (")) << noisy.out;
+  const RunResult bad = Run({"simulate", aided, "--runs", "3", "--duration", "10",
+                             "--measurement-noise-scale", "0"});
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  test::ExpectOneErrorLine(bad);
+  EXPECT_TRUE(Contains(bad.err, "--measurement-noise-scale")) << bad.err;
   // A shard of the same ensemble, and the unaided paths with --no-updates.
   const RunResult shard = Run({"simulate", aided, "--runs", "500", "--first-run", "2000",
                                "--duration", "10", "--json"});
