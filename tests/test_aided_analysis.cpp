@@ -410,7 +410,8 @@ TEST(AidedAnalysisTimes, TimesAndPeriodMergeAndStopApplies) {
   const PeriodicMeasurements pm = PeriodicModelMeasurements(m);
   EXPECT_EQ(pm.period, 2.0);
   bool warned = false;
-  for (const std::string& w : pm.warnings) warned |= w.find("explicit times are ignored") != std::string::npos;
+  for (const std::string& w : pm.warnings)
+    warned |= w.find("explicit times are ignored") != std::string::npos;
   EXPECT_TRUE(warned);
   // Off the grid (dt 0.25).
   const LoadedModel off = LoadModelString(RandomConstant("    times: [1.0, 2.1]\n"));

@@ -200,7 +200,8 @@ void Assembler::Measurement(MapReader& r) {
     for (size_t k = 0; k < list.size(); ++k) {
       const double t = r.NumberOf(list[k], "times");
       if (!(t >= 0) || !std::isfinite(t))
-        r.FailNode(list[k], "times", "time " + std::to_string(k + 1) + " must be finite and >= 0, got " + Num(t));
+        r.FailNode(list[k], "times",
+                   "time " + std::to_string(k + 1) + " must be finite and >= 0, got " + Num(t));
       if (!s.times.empty() && !(t > s.times.back()))
         r.FailNode(list[k], "times",
                    "time " + std::to_string(k + 1) + " = " + Num(t) +

@@ -63,7 +63,8 @@ struct MonteCarloOptions {
   CancellationToken cancel;
 
   /// False (and a one-line reason naming the field in *error, if not null) for a value
-  /// outside the ranges above, measurement_noise_scale not finite > 0, runs > 2^40, first_run > 2^50, duration / dt > 1e9 steps or
+  /// outside the ranges above, measurement_noise_scale not finite > 0, runs > 2^40,
+  /// first_run > 2^50, duration / dt > 1e9 steps or
   /// num_threads < 0.
   bool IsValid(std::string* error) const;
 };
