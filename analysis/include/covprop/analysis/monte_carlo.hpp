@@ -156,8 +156,9 @@ MonteCarloSummary Summarize(const LinearModel& model, const Matrix& P0,
 
 /// Kalman-filter validation of an aided analysis
 /// (`docs/analysis.md#monte-carlo-validation-of-the-filter`): each run simulates the truth path as Simulate() does (the same draws), the
-/// measurements `z = H x + v`, v ~ N(0, R), at their epochs (start + j period <= stop, outside
-/// the outages, on the dt grid) from a second stream of the run, and a Kalman filter from
+/// measurements `z = H x + v`, v ~ N(0, R) (scaled by options.measurement_noise_scale), at their
+/// epochs (start + j period and the explicit times, <= stop, outside the outages, on the dt
+/// grid) from a second stream of the run, and a Kalman filter from
 /// x_hat(0) = 0 with the gains of the propagated covariance (optimal gain and Joseph update
 /// at each epoch, the analysis recursion); the statistics are those of the estimation error
 /// x - x_hat against that covariance (after the updates of a recorded step). Shards merge as
