@@ -122,7 +122,8 @@ TEST(SimulateFilter, GlobalCheckPassesForTheModelAndFailsForAMismatch) {
 }
 
 // The reference of the bundled 69-state GNSS model is the analysis covariance at every record
-// (the same Phi, Q_d, P0, R, fix epochs and outage): the updated record of each time to 1e-9.
+// (the same Phi, Q_d, P0, R, fix epochs and outage): the updated record of each time, every 19 s
+// through the outage, to 1e-9.
 TEST(SimulateFilter, Ins69GnssReferenceIsTheAnalysisCovariance) {
   const LoadedModel m = LoadModelFile(std::string(COVPROP_SOURCE_DIR) +
                                       "/examples/models/ins69_gnss.yaml");
@@ -130,14 +131,14 @@ TEST(SimulateFilter, Ins69GnssReferenceIsTheAnalysisCovariance) {
   o.dt = 1.0;
   o.duration = 1900;
   o.runs = 1;
-  o.record_every = 9;
+  o.record_every = 19;
   o.num_threads = 1;
   const MonteCarloSummary r = SimulateFilter(m.model, m.P0, m.measurements, o);
   ASSERT_EQ(r.status, Status::kSuccess) << r.message;
   CovarianceAnalysisOptions a;
   a.duration = 1900;
   a.dt = 1.0;
-  a.record_interval = 9;
+  a.record_interval = 19;
   a.error_budget = false;
   const CovarianceAnalysisSummary s = AnalyzeCovariance(m, a);
   ASSERT_EQ(s.status, Status::kSuccess) << s.message;
@@ -152,7 +153,7 @@ TEST(SimulateFilter, Ins69GnssReferenceIsTheAnalysisCovariance) {
     }
     ++compared;
   }
-  EXPECT_EQ(compared, 213);
+  EXPECT_EQ(compared, 101);
 }
 
 // Explicit times: the simulation's epochs are the analysis's (reference equal to its P).

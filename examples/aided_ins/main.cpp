@@ -80,6 +80,7 @@ int main(int argc, char** argv) {
     o.dt = 1.0;              // s: the file's step; the fixes are every step
     o.record_interval = 1;   // a record at every fix: every tooth of the sawtooth
     o.budget_every_records = 13;  // a budget epoch every 13 s: one at 1859 s, inside the outage
+    o.num_threads = 1;            // 69 states: one thread is fastest
     const covprop::CovarianceAnalysisSummary s = covprop::AnalyzeCovariance(truth, o);
     if (s.status != covprop::Status::kSuccess) {
       std::fprintf(stderr, "aided_ins: analysis failed: %s\n", s.message.c_str());
@@ -129,6 +130,7 @@ int main(int argc, char** argv) {
 
     // 3. Design versus truth: the 15-state filter's gains on the 69-state truth.
     covprop::CovarianceAnalysisOptions d = o;
+    d.duration = 1860;  // to the end of the outage: the dense [x; e] recursion is the cost here
     d.error_budget = false;
     d.design = covprop::LoadModelString(kDesign, "ins15_gnss_design.yaml");
     const covprop::CovarianceAnalysisSummary dv = covprop::AnalyzeCovariance(truth, d);
