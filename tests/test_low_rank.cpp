@@ -6,11 +6,14 @@
 
 #include <cmath>
 #include <complex>
+#include <chrono>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <Eigen/SparseCore>
 
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/matrix_market.hpp"
 #include "covprop/solvers/low_rank.hpp"
 #include "covprop/solvers/lyapunov.hpp"
@@ -453,6 +456,58 @@ TEST(LowRank, IterationCapGivesNotConverged) {
   const LowRankSummary s = SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Z, o, &r.E);
   EXPECT_EQ(s.status, Status::kNotConverged);
   EXPECT_EQ(s.iterations, 2);
+  EXPECT_EQ(Z.size(), 0);
+}
+
+// A problem ADI cannot finish: one given shift far from A's spectrum (eigenvalues of the
+// 10 x 10 grid Laplacian in about [-970, -20]) contracts the residual by about 1 - 1e-7 per step.
+LowRankOptions Endless() {
+  LowRankOptions o;
+  o.shifts = {{-1e-6, 0.0}};
+  o.max_iterations = 400000;
+  o.compress = false;
+  o.exact_residual = false;
+  return o;
+}
+
+TEST(LowRank, CancelledTokenStopsBeforeTheFirstIteration) {
+  const SparseMatrix A = ConvectionDiffusion(10, 0.0, 0.0);
+  LowRankOptions o = Endless();
+  o.cancel = CancellationToken::Create();
+  o.cancel.Cancel();
+  Matrix Z;
+  const LowRankSummary s =
+      SolveLowRankLyapunov(EquationKind::kContinuous, A, Matrix::Ones(100, 1), &Z, o);
+  EXPECT_EQ(s.status, Status::kCancelled) << s.FullReport();
+  EXPECT_LE(s.iterations, 1);
+  EXPECT_EQ(Z.size(), 0);
+  EXPECT_NE(s.message.find("cancelled"), std::string::npos);
+  // The process-wide request (the CLI's SIGINT handler) is seen the same way.
+  o.cancel = {};
+  RequestCancellation();
+  const LowRankSummary g =
+      SolveLowRankLyapunov(EquationKind::kContinuous, A, Matrix::Ones(100, 1), &Z, o);
+  ResetCancellation();
+  EXPECT_EQ(g.status, Status::kCancelled);
+  EXPECT_LE(g.iterations, 1);
+}
+
+TEST(LowRank, TokenCancelledFromAnotherThreadStopsTheIteration) {
+  const SparseMatrix A = ConvectionDiffusion(10, 0.0, 0.0);
+  LowRankOptions o = Endless();
+  o.cancel = CancellationToken::Create();
+  std::thread canceller([token = o.cancel] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    token.Cancel();
+  });
+  Matrix Z;
+  const LowRankSummary s =
+      SolveLowRankLyapunov(EquationKind::kContinuous, A, Matrix::Ones(100, 1), &Z, o);
+  canceller.join();
+  EXPECT_EQ(s.status, Status::kCancelled) << s.BriefReport();
+  EXPECT_GT(s.iterations, 0);  // it was iterating when the token was cancelled
+  EXPECT_LT(s.iterations, o.max_iterations);
+  EXPECT_EQ(s.residual_history.size(), static_cast<size_t>(s.iterations));
   EXPECT_EQ(Z.size(), 0);
 }
 

@@ -116,6 +116,9 @@ Status AdiSolver::Iterate(std::vector<Complex> shifts, ChunkedFactor* Z, Gram* g
   loop.w0 = (loop.W.transpose() * loop.W).norm();
   *converged = false;
   while (s_.iterations < opt_.max_iterations) {
+    if (opt_.cancel.IsCancelled())  // once per iteration: a token or the process-wide request
+      return Fail(Status::kCancelled, "cancelled after " + std::to_string(s_.iterations) +
+                                          " iterations");
     if (loop.next == loop.shifts.size()) {
       if (opt_.shift_strategy == ShiftStrategy::kProjection && !UserShifts() &&
           RefreshProjectionShifts(*Z, &loop) != Status::kSuccess)

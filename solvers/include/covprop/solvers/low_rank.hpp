@@ -23,6 +23,7 @@
 
 #include <Eigen/SparseCore>
 
+#include "covprop/core/cancel.hpp"
 #include "covprop/core/status.hpp"
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/lyapunov.hpp"
@@ -88,6 +89,10 @@ struct LowRankOptions {
   bool allow_cholesky = true;
   /// Two-sided symmetry test: ||M - M^T||_max <= symmetry_tolerance * ||M||_max.
   double symmetry_tolerance = 1e-14;
+  /// Per-call cancellation (core/cancel.hpp): a cancelled token (or the process-wide request)
+  /// is seen before each ADI iteration and ends the solve with Status::kCancelled (no factor;
+  /// the summary has the iterations and residual history done so far).
+  CancellationToken cancel;
 
   /// True when the options are consistent; otherwise false and a one-line reason.
   bool IsValid(std::string* error) const;
