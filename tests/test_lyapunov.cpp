@@ -621,6 +621,54 @@ TEST(LyapunovSolverReuse, SolutionMayOverwriteQ) {
   }
 }
 
+// compute() and solve() take Eigen::Ref: a map of foreign memory (what the Python package
+// passes for a NumPy buffer) is read in place and gives bitwise the Matrix result, for every
+// method, the generalized form and a padded (outer-stride) buffer.
+TEST(LyapunovSolverInputs, MappedInputsGiveBitwiseTheMatrixResult) {
+  using Strided = Eigen::Map<const Matrix, 0, Eigen::OuterStride<>>;
+  const Eigen::Index n = 24, ld = 27;  // ld > n: columns padded as in a slice of a bigger array
+  for (EquationKind kind : {kC, kD}) {
+    const Matrix A = kind == kC ? test::RandomStableContinuous(n, 41)
+                                : test::RandomStableDiscrete(n, 41, 0.8);
+    const Matrix Q = test::RandomPsd(n, n, 42);
+    const Matrix E = Matrix::Identity(n, n) + 0.1 * test::RandomNormal(n, n, 43);
+    const Matrix EA = E * A;  // the pencil (E A, E) has the spectrum of A
+    std::vector<double> a(A.data(), A.data() + A.size()), q(Q.data(), Q.data() + Q.size());
+    std::vector<double> ea(EA.data(), EA.data() + EA.size());
+    std::vector<double> padded(ld * n, std::nan(""));  // the padding is never read
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index i = 0; i < n; ++i) padded[j * ld + i] = Q(i, j);
+    const Eigen::Map<const Matrix> a_map(a.data(), n, n), q_map(q.data(), n, n),
+        ea_map(ea.data(), n, n);
+    const Strided q_padded(padded.data(), n, n, Eigen::OuterStride<>(ld));
+    std::vector<LyapunovMethod> methods(std::begin(kAllMethods), std::end(kAllMethods));
+    methods.push_back(LyapunovMethod::kBlockTriangular);
+    for (LyapunovMethod m : methods) {
+      if (!Applies(m, kind)) continue;
+      for (bool generalized : {false, true}) {
+        if (generalized && m == LyapunovMethod::kBlockTriangular) continue;  // (takes no E)
+        LyapunovSolver by_matrix(kind, With(m)), by_map(kind, With(m));
+        if (generalized) {
+          by_matrix.compute(EA, E);
+          by_map.compute(ea_map, E);
+        } else {
+          by_matrix.compute(A);
+          by_map.compute(a_map);
+        }
+        Matrix P, P_map, P_padded;
+        ASSERT_EQ(by_matrix.solve(Q, &P), Status::kSuccess) << ToString(m);
+        ASSERT_EQ(by_map.solve(q_map, &P_map), Status::kSuccess);
+        const double residual = by_map.summary().relative_residual;
+        ASSERT_EQ(by_map.solve(q_padded, &P_padded), Status::kSuccess);
+        EXPECT_TRUE(P_map == P) << ToString(m) << " " << generalized;
+        EXPECT_TRUE(P_padded == P) << ToString(m) << " " << generalized;
+        EXPECT_EQ(residual, by_matrix.summary().relative_residual) << ToString(m);
+        EXPECT_LE(by_map.summary().relative_residual, 1e-13) << ToString(m);
+      }
+    }
+  }
+}
+
 TEST(LyapunovOptionsEffect, ResidualCanBeSkipped) {
   const int n = 60;
   const Matrix A = test::RandomStableContinuous(n, 12);

@@ -112,7 +112,7 @@ bool BackTransformByFactor(const Matrix& U, Matrix* X, Matrix* F) {
 
 }  // namespace
 
-void BartelsStewartSolve(bool continuous, const Matrix& T, const Matrix* U, const Matrix& Q,
+void BartelsStewartSolve(bool continuous, const Matrix& T, const Matrix* U, const Eigen::Ref<const Matrix>& Q,
                          bool symmetric, Matrix* P, Matrix* work,
                          const BartelsStewartHints& hints) {
   const Eigen::Index n = T.rows();

@@ -5,6 +5,7 @@
 
 #include "covprop/solvers/internal/block_triangular_kernels.hpp"
 #include "covprop/solvers/internal/block_triangular_substitution.hpp"
+#include "covprop/solvers/internal/matrix_ref.hpp"
 
 namespace covprop::internal {
 
@@ -13,7 +14,7 @@ using Eigen::Index;
 // Continuous R = Q + G + G^T with G = A P; discrete R = Q + A V - P with V = P A^T. Both
 // G and A V are supported on the block pattern of P (the closure), which every product is
 // checked against, so the norm of R over the pattern is the norm of the whole residual.
-bool BlockBackSubstitution::Residual(const Matrix& Q, const Nonzeros& q_nz, double* residual) {
+bool BlockBackSubstitution::Residual(const Eigen::Ref<const Matrix>& Q, const Nonzeros& q_nz, double* residual) {
   const int n = s_.n;
   if (n == 0) {
     *residual = 0.0;
@@ -118,8 +119,8 @@ Eigen::SparseMatrix<double> SparseOf(const Matrix& A, const SparsityPattern& pat
   return S;
 }
 
-double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S, const Matrix& Q,
-                      const Matrix& P) {
+double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S,
+                      const Eigen::Ref<const Matrix>& Q, const Matrix& P) {
   if (S.rows() == 0) return 0.0;
   const Matrix W = S * P;  // A P
   Matrix R = Q;
@@ -130,7 +131,7 @@ double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S, c
     R.noalias() += (S * W.transpose()).transpose();  // A P A^T = (A (A P)^T)^T
     R -= P;
   }
-  const double na = S.norm(), nr = R.norm(), np = P.norm(), nq = Q.norm();
+  const double na = S.norm(), nr = R.norm(), np = P.norm(), nq = FrobeniusNorm(Q);
   const double denom =
       kind == EquationKind::kContinuous ? 2.0 * na * np + nq : na * na * np + np + nq;
   return denom > 0 ? nr / denom : nr;

@@ -189,7 +189,7 @@ const LyapunovSummary& BlockTriangularSolver::factorize(EquationKind kind,
   return finish(Status::kSuccess, "");
 }
 
-LyapunovSummary BlockTriangularSolver::solve(const Matrix& Q, Matrix* P) {
+LyapunovSummary BlockTriangularSolver::solve(const Eigen::Ref<const Matrix>& Q, Matrix* P) {
   Impl& m = *impl_;
   if (!m.computed) throw std::logic_error("BlockTriangularSolver::solve before compute");
   if (!P) throw InputError("P must not be null");

@@ -32,13 +32,13 @@ int BlockStructure::MaxBlockSize() const {
 
 namespace internal {
 
-void ScanNonzeros(const Matrix& M, Nonzeros* z) {
+void ScanNonzeros(const Eigen::Ref<const Matrix>& M, Nonzeros* z) {
   const Index rows = M.rows(), cols = M.cols();
   z->pattern.col_start.assign(cols + 1, 0);
   z->pattern.row.clear();
   z->val.clear();
   for (Index c = 0; c < cols; ++c) {
-    ForEachNonzero(M.data() + c * rows, rows, [&](Index r, double v) {
+    ForEachNonzero(M.data() + c * M.outerStride(), rows, [&](Index r, double v) {
       z->pattern.row.push_back(static_cast<int>(r));
       z->val.push_back(v);
     });
@@ -57,7 +57,7 @@ void RequireFiniteNonzeros(const Nonzeros& z, const char* name) {
                          ")");
 }
 
-bool IsSymmetricFromNonzeros(const Matrix& Q, const Nonzeros& z) {
+bool IsSymmetricFromNonzeros(const Eigen::Ref<const Matrix>& Q, const Nonzeros& z) {
   const int n = static_cast<int>(Q.rows());
   for (int c = 0; c < n; ++c)
     for (int q = z.pattern.col_start[c]; q < z.pattern.col_start[c + 1]; ++q)

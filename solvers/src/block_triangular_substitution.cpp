@@ -268,7 +268,7 @@ void BlockBackSubstitution::SolvePair(int i, int j, double* C, double* work) con
                  diag_U_.data() + diag_offset_[j], C, work);
 }
 
-bool BlockBackSubstitution::Solve(const Matrix& Q, const Nonzeros& q_nz, Matrix* P,
+bool BlockBackSubstitution::Solve(const Eigen::Ref<const Matrix>& Q, const Nonzeros& q_nz, Matrix* P,
                                   std::string* error) {
   const int n = s_.n;
   // 1. Structurally nonzero (determined) pairs.

@@ -51,12 +51,13 @@ Status LyapunovSolver::Impl::Fail(Status status, const std::string& message,
   return status;
 }
 
-void LyapunovSolver::Impl::Finish(const Matrix& Q, const Matrix& P, Clock::time_point start) {
+void LyapunovSolver::Impl::Finish(const ConstMatrixRef& Q, const Matrix& P,
+                                  Clock::time_point start) {
   AssessAccuracy(Q, P);
   summary.seconds = compute_seconds + Seconds(start);
 }
 
-Status LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMethod method) {
+Status LyapunovSolver::Impl::Solve(const ConstMatrixRef& Q, Matrix* P, LyapunovMethod method) {
   const auto start = Clock::now();
   summary = analysis;
   summary.method = Resolve(method);
@@ -102,7 +103,7 @@ Status LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMethod me
   summary.symmetric_q = symmetric;
   if (!symmetric) {
     summary.warnings.push_back("Q is not symmetric (relative asymmetry " +
-                               Num((Q - Q.transpose()).norm() / Q.norm()) +
+                               Num((Q - Q.transpose()).norm() / internal::FrobeniusNorm(Q)) +
                                "): solved as given, P is not symmetric");
   }
   // PSD test: a Cholesky factorization (blocked, level 3) of Q + delta I with a rounding-level
@@ -124,7 +125,7 @@ Status LyapunovSolver::Impl::Solve(const Matrix& Q, Matrix* P, LyapunovMethod me
     summary.warnings.push_back("Q is not positive semidefinite: P is not a covariance");
 
   Matrix qhat_storage;
-  const Matrix& Qhat = generalized ? (qhat_storage = TransformQ(Q)) : Q;
+  const ConstMatrixRef Qhat = generalized ? ConstMatrixRef(qhat_storage = TransformQ(Q)) : Q;
   std::string message;
   int iterations = 0;
   // The PSD test's Cholesky factor of Q makes the forward transformation cheaper; a covariance
@@ -220,13 +221,17 @@ LyapunovSolver::Impl& LyapunovSolver::impl() const {
   return *impl_;
 }
 
-LyapunovSolver& LyapunovSolver::compute(const Matrix& A) { return Analyze(A, nullptr); }
+LyapunovSolver& LyapunovSolver::compute(const Eigen::Ref<const Matrix>& A) {
+  return Analyze(A, nullptr);
+}
 
-LyapunovSolver& LyapunovSolver::compute(const Matrix& A, const Matrix& E) {
+LyapunovSolver& LyapunovSolver::compute(const Eigen::Ref<const Matrix>& A,
+                                        const Eigen::Ref<const Matrix>& E) {
   return Analyze(A, &E);
 }
 
-LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
+LyapunovSolver& LyapunovSolver::Analyze(const Eigen::Ref<const Matrix>& A,
+                                        const Eigen::Ref<const Matrix>* E) {
   if (A.rows() != A.cols())
     throw InputError("A must be square (it is " + std::to_string(A.rows()) + " x " +
                                 std::to_string(A.cols()) + ")");
@@ -236,19 +241,25 @@ LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
   const auto start = Clock::now();
   impl().n = A.rows();
   internal::ResizeUninitialized(&impl().A, A.rows(), A.cols());  // huge-page hint, then copy
-  // Copy and finiteness check in one pass: each O(n^2) pass over A costs a quarter of the
-  // whole block-triangular solve at 609 states. Non-finite = all exponent bits set: adding
-  // one exponent unit then carries into the sign bit (integer OR, vectorized).
+  // Copy (into the solver's own A: the workspace of the Schur form and the residual) and
+  // finiteness check in one pass: each O(n^2) pass over A costs a quarter of the whole
+  // block-triangular solve at 609 states. Non-finite = all exponent bits set: adding one
+  // exponent unit then carries into the sign bit (integer OR, vectorized). Column by column:
+  // A may be a view with an outer stride (contiguous for a Matrix or a Fortran-ordered buffer).
   {
     constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL, kUnit = 0x0010000000000000ULL;
-    const double* src = A.data();
-    double* dst = impl().A.data();
+    const bool contiguous = A.outerStride() == A.rows();
+    const Index runs = contiguous ? 1 : A.cols(), run = contiguous ? A.size() : A.rows();
     std::uint64_t bad = 0;
-    for (Index k = 0; k < A.size(); ++k) {
-      dst[k] = src[k];
-      bad |= (std::bit_cast<std::uint64_t>(src[k]) & kExponent) + kUnit;
+    for (Index c = 0; c < runs; ++c) {
+      const double* src = A.data() + c * A.outerStride();
+      double* dst = impl().A.data() + c * A.rows();
+      for (Index k = 0; k < run; ++k) {
+        dst[k] = src[k];
+        bad |= (std::bit_cast<std::uint64_t>(src[k]) & kExponent) + kUnit;
+      }
     }
-    if (bad >> 63) RequireFinite(A, "A");  // throws, naming the first bad entry
+    if (bad >> 63) RequireFinite(impl().A, "A");  // throws, naming the first bad entry
   }
   if (E) impl().E = *E;
   else impl().E.resize(0, 0);
@@ -262,7 +273,7 @@ LyapunovSolver& LyapunovSolver::Analyze(const Matrix& A, const Matrix* E) {
   return *this;
 }
 
-Status LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
+Status LyapunovSolver::solve(const Eigen::Ref<const Matrix>& Q, Matrix* P) {
   if (!impl().computed) throw std::logic_error("LyapunovSolver::solve before compute");
   if (Q.rows() != impl().n || Q.cols() != impl().n)
     throw InputError("Q must be " + std::to_string(impl().n) + " x " +
@@ -270,7 +281,8 @@ Status LyapunovSolver::solve(const Matrix& Q, Matrix* P) {
   // (Q's finiteness is checked in Impl::Solve: by the block solver from its nonzeros, or densely.)
   Status status = Status::kSuccess;
   internal::WithThreads(impl().options.num_threads, [&] {
-    if (P == &Q) {  // the solution overwrites Q, which the refinement and the residual still read
+    if (P->data() == Q.data() && Q.size() > 0) {  // the solution would overwrite Q, which the
+                                                  // refinement and the residual still read
       const Matrix q = Q;
       status = impl().Solve(q, P, impl().options.method);
     } else {
@@ -295,7 +307,8 @@ Status LyapunovSolver::info() const { return impl().last_status; }
 const LyapunovSummary& LyapunovSolver::summary() const { return impl().summary; }
 const LyapunovOptions& LyapunovSolver::options() const { return impl().options; }
 
-LyapunovSummary SolveLyapunov(EquationKind kind, const Matrix& A, const Matrix& Q, Matrix* P,
+LyapunovSummary SolveLyapunov(EquationKind kind, const Eigen::Ref<const Matrix>& A,
+                              const Eigen::Ref<const Matrix>& Q, Matrix* P,
                               const LyapunovOptions& options, const Matrix* E) {
   LyapunovSolver solver(kind, options);
   if (E) solver.compute(A, *E);

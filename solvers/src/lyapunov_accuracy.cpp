@@ -23,7 +23,7 @@ using internal::lyapunov::Num;
 // size is not): a correction that changes P by more than kLargeCorrection relative is kept only
 // when the residual it leaves is smaller, so refinement never raises the residual above that of
 // the unrefined solve (docs/solvers.md, "Refinement").
-void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool symmetric,
+void LyapunovSolver::Impl::Refine(LyapunovMethod method, const ConstMatrixRef& Q, bool symmetric,
                                   Matrix* P) {
   constexpr double kLargeCorrection = 1e-3;
   int steps = options.refinement_steps;
@@ -33,9 +33,12 @@ void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool s
   }
   if (steps == 0 || n == 0) return;
   const Matrix* Ep = generalized ? &E : nullptr;
+  // The double-double residual (core/extended_precision.hpp) takes a Matrix: Q is copied once
+  // here, beside the O(n^3) double-double work of each step.
+  const Matrix q(Q);
   const auto residual = [&](const Matrix& X) {
-    return IsContinuous() ? ContinuousResidualExtended(A, X, Q, Ep)
-                          : DiscreteResidualExtended(A, X, Q, Ep);
+    return IsContinuous() ? ContinuousResidualExtended(A, X, q, Ep)
+                          : DiscreteResidualExtended(A, X, q, Ep);
   };
   Matrix R = residual(*P);
   double rnorm = R.norm();
@@ -74,7 +77,7 @@ void LyapunovSolver::Impl::Refine(LyapunovMethod method, const Matrix& Q, bool s
   }
 }
 
-void LyapunovSolver::Impl::AssessAccuracy(const Matrix& Q, const Matrix& P) {
+void LyapunovSolver::Impl::AssessAccuracy(const ConstMatrixRef& Q, const Matrix& P) {
   const bool block = summary.method == LyapunovMethod::kBlockTriangular;
   if (block && block_residual_valid)
     summary.relative_residual = block_residual;

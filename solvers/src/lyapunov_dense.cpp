@@ -19,13 +19,13 @@ namespace covprop {
 
 using internal::lyapunov::Num;
 
-Matrix LyapunovSolver::Impl::TransformQ(const Matrix& Q) const {
+Matrix LyapunovSolver::Impl::TransformQ(const ConstMatrixRef& Q) const {
   if (!generalized) return Q;
   const Matrix X = e_lu.solve(Q);                                   // E^{-1} Q
   return e_lu.solve(X.transpose()).transpose();                     // (E^{-1} (E^{-1} Q)^T)^T
 }
 
-Status LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix& Qhat,
+Status LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const ConstMatrixRef& Qhat,
                                             bool symmetric, Matrix* P, int* iterations,
                                             std::vector<std::string>* warnings,
                                             std::string* message) {
@@ -78,13 +78,14 @@ Status LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix& Qhat
     case LyapunovMethod::kDoubling: {
       const bool doubling = method == LyapunovMethod::kDoubling;
       const int cap = doubling ? options.max_iterations : options.max_smith_iterations;
+      const Matrix q(Qhat);  // the iterations take a Matrix: one copy beside O(n^3) per step
       internal::IterationResult r;
       if (IsContinuous()) {
-        r = internal::CayleyContinuous(Ahat(), Qhat, options.cayley_shift, doubling, tol, cap, P,
+        r = internal::CayleyContinuous(Ahat(), q, options.cayley_shift, doubling, tol, cap, P,
                                        &schur.eigenvalues);
       } else {
-        r = doubling ? internal::DoublingStein(Ahat(), Qhat, tol, cap, P)
-                     : internal::SmithStein(Ahat(), Qhat, tol, cap, P);
+        r = doubling ? internal::DoublingStein(Ahat(), q, tol, cap, P)
+                     : internal::SmithStein(Ahat(), q, tol, cap, P);
       }
       *iterations = r.iterations;
       warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
@@ -99,8 +100,9 @@ Status LyapunovSolver::Impl::SolveCore(LyapunovMethod method, const Matrix& Qhat
         *message = "the sign-function method solves continuous equations only";
         return Status::kNotApplicable;
       }
+      const Matrix q(Qhat);  // as for Smith: one copy beside the Newton iteration
       const internal::IterationResult r =
-          internal::SignContinuous(Ahat(), Qhat, tol, options.max_iterations, P);
+          internal::SignContinuous(Ahat(), q, tol, options.max_iterations, P);
       *iterations = r.iterations;
       warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
       if (!r.converged) {

@@ -20,8 +20,8 @@ namespace {
 // S = W A^T), for exactly symmetric Q and P, without forming R: R is symmetric, so the upper
 // triangle counts twice off the diagonal. The discrete S is formed by column panels on and
 // above the diagonal (one dgemm each, ~60% of the full product) in a small panel buffer.
-double SymmetricResidualNorm(bool continuous, const Matrix& A, const Matrix& Q, const Matrix& P,
-                             Matrix* work) {
+double SymmetricResidualNorm(bool continuous, const Matrix& A, const internal::ConstMatrixRef& Q,
+                             const Matrix& P, Matrix* work) {
   const Index n = A.rows();
   internal::ResizeUninitialized(work, n, n);
   work->noalias() = A * P;
@@ -66,9 +66,9 @@ double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, con
 
 namespace internal {
 
-double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
-                        const Matrix* E, Matrix* work) {
-  const double na = A.norm(), np = P.norm(), nq = Q.norm();
+double RelativeResidual(EquationKind kind, const Matrix& A, const ConstMatrixRef& Q,
+                        const Matrix& P, const Matrix* E, Matrix* work) {
+  const double na = A.norm(), np = P.norm(), nq = FrobeniusNorm(Q);
   // For a symmetric P the two halves of the continuous operator are transposes of each other,
   // and the discrete A P A^T is symmetric: half of the products suffice.
   const bool symmetric = IsExactlySymmetric(P);

@@ -35,7 +35,7 @@ bool CholeskySucceeds(double* S, int k) {
 
 }  // namespace
 
-bool ShiftedCholeskyByComponents(const Matrix& Q, DisjointSets* sets, double delta, Matrix* work,
+bool ShiftedCholeskyByComponents(const Eigen::Ref<const Matrix>& Q, DisjointSets* sets, double delta, Matrix* work,
                                  bool* work_is_factor) {
   const int n = static_cast<int>(Q.rows());
   if (work_is_factor) *work_is_factor = false;
@@ -72,7 +72,7 @@ bool ShiftedCholeskyByComponents(const Matrix& Q, DisjointSets* sets, double del
   return true;
 }
 
-bool PsdByComponents(const Matrix& Q, double delta, Matrix* work, bool* work_is_factor,
+bool PsdByComponents(const Eigen::Ref<const Matrix>& Q, double delta, Matrix* work, bool* work_is_factor,
                      const SparsityPattern* nonzeros) {
   const int n = static_cast<int>(Q.rows());
   if (work_is_factor) *work_is_factor = false;
@@ -99,7 +99,7 @@ bool PsdByComponents(const Matrix& Q, double delta, Matrix* work, bool* work_is_
   } else {
     int prefix = 1;  // states 0 .. prefix-1 are known to be one component
     for (int c = 1; c < n; ++c) {
-      const double* col = Q.data() + static_cast<Eigen::Index>(c) * n;
+      const double* col = Q.data() + static_cast<Eigen::Index>(c) * Q.outerStride();
       for (int r = 0; r < c; ++r) {
         if (col[r] == 0.0) continue;
         sets.Unite(r, c);

@@ -136,7 +136,7 @@ class BlockTriangularSolver {
   /// Solves for P with right-hand side Q (symmetric; kNotApplicable otherwise). Returns the
   /// analysis' status when compute() did not succeed. Throws std::logic_error before
   /// compute(), covprop::InputError for a Q of the wrong size or with non-finite entries.
-  LyapunovSummary solve(const Matrix& Q, Matrix* P);
+  LyapunovSummary solve(const Eigen::Ref<const Matrix>& Q, Matrix* P);
 
  private:
   struct Impl;

@@ -142,13 +142,18 @@ class LyapunovSolver {
   LyapunovSolver& operator=(LyapunovSolver&&) noexcept;
 
   /// Analyzes A: Schur form where the method needs it, eigenvalues, stability, uniqueness.
-  LyapunovSolver& compute(const Matrix& A);
+  /// The inputs are `Eigen::Ref`s, so a Matrix or a column-major map of foreign memory (a NumPy
+  /// buffer) binds without a copy; the solver keeps its own copy of A (and E) as the
+  /// workspace of the Schur form and of the residual.
+  LyapunovSolver& compute(const Eigen::Ref<const Matrix>& A);
   /// Generalized form with E (E must be nonsingular).
-  LyapunovSolver& compute(const Matrix& A, const Matrix& E);
+  LyapunovSolver& compute(const Eigen::Ref<const Matrix>& A, const Eigen::Ref<const Matrix>& E);
 
   /// Solves for P with right-hand side Q (any square Q; a non-symmetric Q gives a warning and
-  /// a non-symmetric P). P may be &Q (Q is then copied once: the residual needs it).
-  Status solve(const Matrix& Q, Matrix* P);
+  /// a non-symmetric P). Q is read where it lies (Bartels-Stewart and block-triangular; the
+  /// iterative methods and the refinement take one copy, docs/solvers.md). P may alias Q (Q is
+  /// then copied once: the residual needs it).
+  Status solve(const Eigen::Ref<const Matrix>& Q, Matrix* P);
   /// Solves for a factor with Q = B B^T: on success P = L L^T with L n x n (lower triangular
   /// from Hammarling, which auto uses for stable problems; other methods factor their P when it
   /// is positive semidefinite, and report kNotApplicable when it is not).
@@ -161,15 +166,17 @@ class LyapunovSolver {
   const LyapunovOptions& options() const;
 
  private:
-  LyapunovSolver& Analyze(const Matrix& A, const Matrix* E);
+  LyapunovSolver& Analyze(const Eigen::Ref<const Matrix>& A, const Eigen::Ref<const Matrix>* E);
 
   struct Impl;
   Impl& impl() const;  ///< throws std::logic_error on a moved-from solver
   std::unique_ptr<Impl> impl_;
 };
 
-/// One-shot convenience: continuous or discrete, optional E (nullptr for none).
-LyapunovSummary SolveLyapunov(EquationKind kind, const Matrix& A, const Matrix& Q, Matrix* P,
+/// One-shot convenience: continuous or discrete, optional E (nullptr for none). A and Q bind
+/// without a copy as in LyapunovSolver.
+LyapunovSummary SolveLyapunov(EquationKind kind, const Eigen::Ref<const Matrix>& A,
+                              const Eigen::Ref<const Matrix>& Q, Matrix* P,
                               const LyapunovOptions& options = {}, const Matrix* E = nullptr);
 
 /// Relative residual of docs/conventions.md for a candidate P (E may be nullptr), in double

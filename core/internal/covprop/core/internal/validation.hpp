@@ -12,12 +12,12 @@
 namespace covprop {
 
 /// "rows x cols", for messages.
-inline std::string SizeText(const Matrix& m) {
+inline std::string SizeText(const Eigen::Ref<const Matrix>& m) {
   return std::to_string(m.rows()) + " x " + std::to_string(m.cols());
 }
 
 /// Throws covprop::InputError naming `name` and the first non-finite entry (1-based).
-inline void RequireFinite(const Matrix& m, const char* name) {
+inline void RequireFinite(const Eigen::Ref<const Matrix>& m, const char* name) {
   if (m.allFinite()) return;  // vectorized; the loop below only locates the first bad entry
   for (Eigen::Index j = 0; j < m.cols(); ++j)
     for (Eigen::Index i = 0; i < m.rows(); ++i)
@@ -27,7 +27,7 @@ inline void RequireFinite(const Matrix& m, const char* name) {
 }
 
 /// Square and bitwise symmetric (covprop solves a Q that is not exactly symmetric as given).
-inline bool IsExactlySymmetric(const Matrix& m) {
+inline bool IsExactlySymmetric(const Eigen::Ref<const Matrix>& m) {
   if (m.rows() != m.cols()) return false;
   for (Eigen::Index j = 0; j < m.cols(); ++j)
     for (Eigen::Index i = j + 1; i < m.rows(); ++i)

@@ -26,7 +26,7 @@ struct BartelsStewartHints {
 /// Q must be symmetric; only half of the triangular work is done and P is exactly symmetric.
 /// P may alias Q. `work` (optional, resized to n x n) is the one other n x n buffer the solve
 /// needs; a caller that solves repeatedly passes the same one to avoid fresh allocations.
-void BartelsStewartSolve(bool continuous, const Matrix& T, const Matrix* U, const Matrix& Q,
+void BartelsStewartSolve(bool continuous, const Matrix& T, const Matrix* U, const Eigen::Ref<const Matrix>& Q,
                          bool symmetric, Matrix* P, Matrix* work = nullptr,
                          const BartelsStewartHints& hints = {});
 

@@ -21,14 +21,14 @@ struct Nonzeros {
 };
 
 /// One pass over M, 16 entries at a time (ForEachNonzero).
-void ScanNonzeros(const Matrix& M, Nonzeros* z);
+void ScanNonzeros(const Eigen::Ref<const Matrix>& M, Nonzeros* z);
 
 /// Throws RequireFinite's InputError for the first non-finite entry (column-major order).
 void RequireFiniteNonzeros(const Nonzeros& z, const char* name);
 
 /// Exact symmetry from the nonzeros: if every nonzero Q(r, c) equals Q(c, r), the nonzero set
 /// is closed under transposition, so every zero is mirrored by a zero too.
-bool IsSymmetricFromNonzeros(const Matrix& Q, const Nonzeros& z);
+bool IsSymmetricFromNonzeros(const Eigen::Ref<const Matrix>& Q, const Nonzeros& z);
 
 /// The BTF structure of the pattern of A: its strongly connected components in
 /// block-triangular order (core/internal/graph.hpp).

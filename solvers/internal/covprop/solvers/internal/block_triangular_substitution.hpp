@@ -42,13 +42,13 @@ class BlockBackSubstitution {
 
   /// Structural closure, numeric back-substitution, P in the original order (zero outside
   /// the structurally nonzero, determined pairs). False and a message on a non-finite block.
-  bool Solve(const Matrix& Q, const Nonzeros& q_nz, Matrix* P, std::string* error);
+  bool Solve(const Eigen::Ref<const Matrix>& Q, const Nonzeros& q_nz, Matrix* P, std::string* error);
   /// Number of structurally nonzero block pairs i <= j (after Solve).
   int num_pairs() const { return static_cast<int>(pair_i_.size()); }
   /// Contract relative residual of the computed P (after a full Solve), from its nonzero
   /// blocks with fresh products (nothing from the solve is reused but P). False when a
   /// product lands outside the block pattern (then the caller computes it the sparse way).
-  bool Residual(const Matrix& Q, const Nonzeros& q_nz, double* residual);
+  bool Residual(const Eigen::Ref<const Matrix>& Q, const Nonzeros& q_nz, double* residual);
 
  private:
   bool Continuous() const { return kind_ == EquationKind::kContinuous; }
@@ -105,8 +105,8 @@ class BlockBackSubstitution {
 Eigen::SparseMatrix<double> SparseOf(const Matrix& A, const SparsityPattern& pattern);
 
 /// Relative residual (docs/conventions.md#relative-residuals) of P with the sparse A = S.
-double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S, const Matrix& Q,
-                      const Matrix& P);
+double SparseResidual(EquationKind kind, const Eigen::SparseMatrix<double>& S,
+                      const Eigen::Ref<const Matrix>& Q, const Matrix& P);
 
 /// The same restricted to the entries of mask (R, P and Q; A to the states they involve), for
 /// the partial steady state; P must be zero outside the mask.

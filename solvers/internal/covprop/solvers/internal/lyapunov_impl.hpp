@@ -14,6 +14,7 @@
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/block_triangular.hpp"
 #include "covprop/solvers/internal/bartels_stewart.hpp"
+#include "covprop/solvers/internal/matrix_ref.hpp"
 #include "covprop/solvers/internal/number_text.hpp"
 #include "covprop/solvers/internal/schur.hpp"
 #include "covprop/solvers/lyapunov.hpp"
@@ -23,8 +24,8 @@ namespace covprop {
 namespace internal {
 
 /// RelativeResidual with a caller-owned n x n workspace (kept by LyapunovSolver between solves).
-double RelativeResidual(EquationKind kind, const Matrix& A, const Matrix& Q, const Matrix& P,
-                        const Matrix* E, Matrix* work);
+double RelativeResidual(EquationKind kind, const Matrix& A, const ConstMatrixRef& Q,
+                        const Matrix& P, const Matrix* E, Matrix* work);
 
 namespace lyapunov {
 using internal::Num;  // number_text.hpp
@@ -36,6 +37,9 @@ std::string ComplexString(std::complex<double> z);
 
 struct LyapunovSolver::Impl {
   using Clock = std::chrono::steady_clock;
+  // Q is read where the caller keeps it (a Matrix or a mapped buffer): no copy on the
+  // direct paths.
+  using ConstMatrixRef = internal::ConstMatrixRef;
 
   EquationKind kind;
   LyapunovOptions options;
@@ -103,21 +107,21 @@ struct LyapunovSolver::Impl {
   LyapunovMethod FactorMethod() const;
 
   // ---- the dense solve paths (lyapunov_dense.cpp) ----
-  Matrix TransformQ(const Matrix& Q) const;  // E^{-1} Q E^{-T}
-  Status SolveCore(LyapunovMethod method, const Matrix& Qhat, bool symmetric, Matrix* P,
+  Matrix TransformQ(const ConstMatrixRef& Q) const;  // E^{-1} Q E^{-T}
+  Status SolveCore(LyapunovMethod method, const ConstMatrixRef& Qhat, bool symmetric, Matrix* P,
                         int* iterations, std::vector<std::string>* warnings,
                         std::string* message);
 
   // ---- accuracy of a solution (lyapunov_accuracy.cpp) ----
-  void Refine(LyapunovMethod method, const Matrix& Q, bool symmetric, Matrix* P);
+  void Refine(LyapunovMethod method, const ConstMatrixRef& Q, bool symmetric, Matrix* P);
   // The residual and (when asked for) the condition estimate of P, into summary.
-  void AssessAccuracy(const Matrix& Q, const Matrix& P);
+  void AssessAccuracy(const ConstMatrixRef& Q, const Matrix& P);
 
   // ---- the solve (lyapunov.cpp) ----
   Status Fail(Status status, const std::string& message, LyapunovMethod method);
-  Status Solve(const Matrix& Q, Matrix* P, LyapunovMethod method);
+  Status Solve(const ConstMatrixRef& Q, Matrix* P, LyapunovMethod method);
   Status SolveFactor(const Matrix& B, Matrix* L);
-  void Finish(const Matrix& Q, const Matrix& P, Clock::time_point start);
+  void Finish(const ConstMatrixRef& Q, const Matrix& P, Clock::time_point start);
 };
 
 }  // namespace covprop

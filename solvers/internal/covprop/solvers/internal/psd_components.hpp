@@ -16,7 +16,7 @@ namespace covprop::internal {
 /// single-set factorization succeeds, *work_is_factor (if given) is set: *work then holds the
 /// upper Cholesky factor R of \f$Q + \delta I\f$ (\f$R^T R = Q + \delta I\f$; below the
 /// diagonal, Q's own entries), which the caller may reuse.
-bool ShiftedCholeskyByComponents(const Matrix& Q, DisjointSets* sets, double delta, Matrix* work,
+bool ShiftedCholeskyByComponents(const Eigen::Ref<const Matrix>& Q, DisjointSets* sets, double delta, Matrix* work,
                                  bool* work_is_factor = nullptr);
 
 /// \f$Q + \delta I\f$ positive definite, tested on the connected components of the graph of
@@ -25,7 +25,7 @@ bool ShiftedCholeskyByComponents(const Matrix& Q, DisjointSets* sets, double del
 /// triangle, where a column that touches the connected prefix 0..c-1 joins it at its first
 /// nonzero (a dense Q costs O(n) per column before the Cholesky). delta < 0 means the
 /// rounding-level default 64 n eps ||Q||_1. work and work_is_factor as above.
-bool PsdByComponents(const Matrix& Q, double delta, Matrix* work, bool* work_is_factor = nullptr,
+bool PsdByComponents(const Eigen::Ref<const Matrix>& Q, double delta, Matrix* work, bool* work_is_factor = nullptr,
                      const SparsityPattern* nonzeros = nullptr);
 
 }  // namespace covprop::internal
