@@ -58,16 +58,20 @@ def _csc(A):
     return A
 
 
-def solve_lyapunov_low_rank(A, B, kind="continuous", *, E=None, check=True, **options):
+def solve_lyapunov_low_rank(A, B, kind="continuous", *, E=None, check=True, cancel=None,
+                            **options):
     """Low-rank ADI for large sparse problems: ``Q = B Bᵀ``, returns ``(Z, summary)`` with
     ``P ≈ Z Zᵀ`` (docs/low-rank-adi.md).
 
     ``A`` and ``E`` are scipy.sparse matrices (CSC is used as is, other formats and dense
     arrays are converted); ``B`` is dense n x m. Keywords are fields of ``LowRankOptions``
     (``tolerance``, ``max_iterations``, ``shift_strategy`` = ``penzl`` | ``projection``,
-    ``shifts``, ...). The ADI loop polls no cancellation: Ctrl-C raises KeyboardInterrupt once
-    it returns.
+    ``shifts``, ..., ``cancel`` = a ``CancellationToken``). The ADI loop polls the token (and
+    Ctrl-C) before each step: Ctrl-C raises KeyboardInterrupt within one step; a cancelled token
+    ends the solve with status ``cancelled``.
     """
+    if cancel is not None:
+        options["cancel"] = cancel
     o = _options(_c.LowRankOptions, "solve_lyapunov_low_rank", options)
     Z, s = _c._lyapunov_low_rank(kind, _csc(A), B, _csc(E), o)
     return Z, _check("solve_lyapunov_low_rank", s, check)

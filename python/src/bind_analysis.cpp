@@ -197,12 +197,9 @@ void BindAnalyze(py::module_& m) {
       "per measurement: {name: {updates, skipped}}");
   s.def_property_readonly("apply_updates", [](const S& x) { return !x.updates.empty(); },
                           "measurements were applied");
-  s.def("brief_report", [](const S& x) {
+  DefBrief<S>(s, "AnalysisSummary", [](const S& x) {
     return GenericBrief(("analyze, " + std::to_string(x.steps_done) + " steps").c_str(), x.status,
                         x.message, x.seconds);
-  }, "One line.");
-  s.def("__repr__", [](const S& x) {
-    return "<AnalysisSummary " + GenericBrief("analyze", x.status, x.message, x.seconds) + ">";
   });
 
   m.def(
@@ -293,11 +290,8 @@ void BindSteadyStates(py::module_& m) {
   COVPROP_RO(s, S, seconds, "the dense solve");
   COVPROP_RO(s, S, warnings, "one line each");
   s.def_property_readonly("complete", &S::complete, "every state has a steady state");
-  s.def("brief_report", [](const S& x) {
+  DefBrief<S>(s, "ModelSteadyStateSummary", [](const S& x) {
     return GenericBrief("model steady state", x.status, x.message, x.seconds);
-  }, "One line.");
-  s.def("__repr__", [](const S& x) {
-    return "<ModelSteadyStateSummary " + GenericBrief("steady", x.status, x.message, x.seconds) + ">";
   });
   m.def(
       "_model_steady_state",
@@ -337,8 +331,7 @@ void BindSteadyStates(py::module_& m) {
   COVPROP_RO(fs, FS, seconds, "wall time");
   COVPROP_RO(fs, FS, warnings, "one line each");
   fs.def_property_readonly("complete", &FS::complete, "status is success");
-  fs.def("brief_report", &FS::BriefReport, "One line.");
-  fs.def("__repr__", [](const FS& x) { return "<FilterSteadyStateSummary " + x.BriefReport() + ">"; });
+  DefBrief<FS>(fs, "FilterSteadyStateSummary", [](const FS& x) { return x.BriefReport(); });
   m.def(
       "_filter_steady_state",
       [](const Model& model, py::object measurements, double dt, bool continuous, bool discrete,
@@ -394,11 +387,8 @@ void BindSpectrum(py::module_& m) {
                           "psi(tau)");
   COVPROP_RO(s, S, variance, "steady-state variance");
   COVPROP_RO(s, S, warnings, "one line each");
-  s.def("brief_report", [](const S& x) {
+  DefBrief<S>(s, "OutputSpectrumSummary", [](const S& x) {
     return GenericBrief(("psd of " + x.output).c_str(), x.status, x.message, 0.0);
-  }, "One line.");
-  s.def("__repr__", [](const S& x) {
-    return "<OutputSpectrumSummary " + GenericBrief(x.output.c_str(), x.status, x.message, 0.0) + ">";
   });
   m.def(
       "_output_spectrum",
@@ -487,12 +477,9 @@ void BindMonteCarlo(py::module_& m) {
   COVPROP_RO(s, S, seconds, "simulation time");
   COVPROP_RO(s, S, warnings, "one line each");
   COVPROP_RO(s, S, sums, "the mergeable sums");
-  s.def("brief_report", [](const S& x) {
+  DefBrief<S>(s, "MonteCarloSummary", [](const S& x) {
     return GenericBrief(("monte carlo, " + std::to_string(x.runs) + " runs").c_str(), x.status,
                         x.message, x.seconds);
-  }, "One line.");
-  s.def("__repr__", [](const S& x) {
-    return "<MonteCarloSummary " + GenericBrief("monte carlo", x.status, x.message, x.seconds) + ">";
   });
 
   auto options = [](double dt, double duration, long long runs, long long first_run,

@@ -95,22 +95,26 @@ void BindLyapunov(py::module_& m) {
   COVPROP_RO(s, LyapunovSummary, warnings, "one line each");
   COVPROP_RO(s, LyapunovSummary, offending_eigenvalues, "pairs (l_i, l_j) without uniqueness");
   COVPROP_RO(s, LyapunovSummary, eigenvalues, "eigenvalues of A (or of the pencil (A, E))");
-  s.def("brief_report", &LyapunovSummary::BriefReport, "One line: method, status, residual.");
-  s.def("full_report", &LyapunovSummary::FullReport, "Several lines, warnings included.");
-  s.def("__repr__", [](const LyapunovSummary& x) { return "<LyapunovSummary " + x.BriefReport() + ">"; });
+  DefReports<LyapunovSummary>(s, "LyapunovSummary");
 
   m.def(
       "_lyapunov",
       [](const std::string& kind, py::handle A, py::handle Q, py::handle E,
          const LyapunovOptions& options) {
         const EquationKind k = Kind(kind);
-        const Matrix a = ToMatrix(A, "A"), q = ToMatrix(Q, "Q");
-        const std::optional<Matrix> e = ToOptionalMatrix(E, "E");
+        // Maps of the NumPy buffers where the layout allows (docs/python.md#copies); the
+        // trace of the copy test is that of Q, the last one converted.
+        const std::optional<DenseView> e = ToOptionalView(E, "E");
+        const DenseView a = ToView(A, "A"), q = ToView(Q, "Q");
         Matrix P;
         LyapunovSummary summary;
         {
           py::gil_scoped_release release;
-          summary = SolveLyapunov(k, a, q, &P, options, e ? &*e : nullptr);
+          LyapunovSolver solver(k, options);  // SolveLyapunov, with E as a view too
+          if (e) solver.compute(a.ref(), e->ref());
+          else solver.compute(a.ref());
+          solver.solve(q.ref(), &P);
+          summary = solver.summary();
         }
         return py::make_tuple(ToNumpy(std::move(P)), std::move(summary));
       },
@@ -187,6 +191,7 @@ void BindLowRank(py::module_& m) {
   COVPROP_RW(opt, LowRankOptions, exact_residual, "compute the final residuals exactly");
   COVPROP_RW(opt, LowRankOptions, allow_cholesky, "CHOLMOD for symmetric shifted systems");
   COVPROP_RW(opt, LowRankOptions, symmetry_tolerance, "symmetry test of A and E");
+  COVPROP_RW(opt, LowRankOptions, cancel, "CancellationToken polled before each ADI step");
 
   py::class_<LowRankSummary> s(m, "LowRankSummary",
                                "What a low-rank ADI solve did (`covprop lyap --b --json`).");
@@ -217,9 +222,7 @@ void BindLowRank(py::module_& m) {
   COVPROP_RO(s, LowRankSummary, seconds_residual, "time of the final residual");
   COVPROP_RO(s, LowRankSummary, seconds, "total time");
   COVPROP_RO(s, LowRankSummary, warnings, "one line each");
-  s.def("brief_report", &LowRankSummary::BriefReport, "One line.");
-  s.def("full_report", &LowRankSummary::FullReport, "Several lines.");
-  s.def("__repr__", [](const LowRankSummary& x) { return "<LowRankSummary " + x.BriefReport() + ">"; });
+  DefReports<LowRankSummary>(s, "LowRankSummary");
 
   m.def(
       "_lyapunov_low_rank",
@@ -230,9 +233,14 @@ void BindLowRank(py::module_& m) {
         const Matrix b = ToMatrix(B, "B");
         const std::optional<SparseMatrix> e = ToOptionalSparse(E, "E");
         Matrix Z;
-        // The ADI loop polls no cancellation token: Ctrl-C is seen when it returns.
+        // The ADI loop polls options.cancel once per step: Ctrl-C cancels it (a token of the
+        // call's own unless the caller gave one) and the loop stops at the next step.
+        LowRankOptions o = options;
+        if (!o.cancel.cancellable()) o.cancel = CancellationToken::Create();
+        const CancellationToken token = o.cancel;
         LowRankSummary summary = CallInterruptible<LowRankSummary>(
-            [&] { return SolveLowRankLyapunov(k, a, b, &Z, options, e ? &*e : nullptr); }, {});
+            [&] { return SolveLowRankLyapunov(k, a, b, &Z, o, e ? &*e : nullptr); },
+            [&] { token.Cancel(); });
         return py::make_tuple(ToNumpy(std::move(Z)), std::move(summary));
       },
       py::arg("kind"), py::arg("A"), py::arg("B"), py::arg("E"), py::arg("options"));
@@ -286,9 +294,7 @@ void BindRiccati(py::module_& m) {
       },
       "modes without a stabilizing solution: dicts eigenvalue, undetectable, undriven");
   COVPROP_RO(s, RiccatiSummary, warnings, "one line each");
-  s.def("brief_report", &RiccatiSummary::BriefReport, "One line.");
-  s.def("full_report", &RiccatiSummary::FullReport, "Several lines.");
-  s.def("__repr__", [](const RiccatiSummary& x) { return "<RiccatiSummary " + x.BriefReport() + ">"; });
+  DefReports<RiccatiSummary>(s, "RiccatiSummary");
 
   m.def(
       "_riccati",
@@ -353,11 +359,7 @@ void BindRiccati(py::module_& m) {
   COVPROP_RO(ls, LowRankRiccatiSummary, exact_residual, "residuals from Z");
   COVPROP_RO(ls, LowRankRiccatiSummary, seconds, "total time");
   COVPROP_RO(ls, LowRankRiccatiSummary, warnings, "one line each");
-  ls.def("brief_report", &LowRankRiccatiSummary::BriefReport, "One line.");
-  ls.def("full_report", &LowRankRiccatiSummary::FullReport, "Several lines.");
-  ls.def("__repr__", [](const LowRankRiccatiSummary& x) {
-    return "<LowRankRiccatiSummary " + x.BriefReport() + ">";
-  });
+  DefReports<LowRankRiccatiSummary>(ls, "LowRankRiccatiSummary");
 
   m.def(
       "_riccati_low_rank",
@@ -428,12 +430,8 @@ void BindDiscretization(py::module_& m) {
   COVPROP_RO(s, DiscretizationSummary, blocks, "independent blocks (structured)");
   COVPROP_RO(s, DiscretizationSummary, exponentials, "matrix exponentials computed");
   COVPROP_RO(s, DiscretizationSummary, warnings, "one line each");
-  s.def("brief_report", [](const DiscretizationSummary& x) {
+  DefBrief<DiscretizationSummary>(s, "DiscretizationSummary", [](const DiscretizationSummary& x) {
     return GenericBrief(("discretize " + x.MethodName()).c_str(), x.status, x.message, x.seconds);
-  }, "One line.");
-  s.def("__repr__", [](const DiscretizationSummary& x) {
-    return "<DiscretizationSummary " +
-           GenericBrief(x.MethodName().c_str(), x.status, x.message, x.seconds) + ">";
   });
 
   m.def(
@@ -465,11 +463,8 @@ void BindPropagation(py::module_& m) {
   COVPROP_RO(s, PropagationSummary, relative_asymmetry, "relative asymmetry of the result");
   COVPROP_RO(s, PropagationSummary, warnings, "one line each");
   COVPROP_RO(s, PropagationSummary, block_sizes, "blocks of the block-sparse kernel");
-  s.def("brief_report", [](const PropagationSummary& x) {
+  DefBrief<PropagationSummary>(s, "PropagationSummary", [](const PropagationSummary& x) {
     return GenericBrief("propagate", x.status, x.message, x.seconds);
-  }, "One line.");
-  s.def("__repr__", [](const PropagationSummary& x) {
-    return "<PropagationSummary " + GenericBrief(ToString(x.method), x.status, x.message, x.seconds) + ">";
   });
 
   m.def(
@@ -532,11 +527,8 @@ void BindPropagation(py::module_& m) {
   COVPROP_RO(us, UpdateSummary, message, "one line: why it failed");
   COVPROP_RO(us, UpdateSummary, seconds, "time of the update");
   COVPROP_RO(us, UpdateSummary, warnings, "one line each");
-  us.def("brief_report", [](const UpdateSummary& x) {
+  DefBrief<UpdateSummary>(us, "UpdateSummary", [](const UpdateSummary& x) {
     return GenericBrief("update", x.status, x.message, x.seconds);
-  }, "One line.");
-  us.def("__repr__", [](const UpdateSummary& x) {
-    return "<UpdateSummary " + GenericBrief("update", x.status, x.message, x.seconds) + ">";
   });
 
   py::class_<JosephUpdater>(m, "JosephUpdater",

@@ -1,6 +1,7 @@
 // The extension module covprop._covprop (docs/python.md): shared helpers, errors, Status and
 // cancellation; the solver and analysis bindings are in bind_solvers.cpp and bind_analysis.cpp.
 
+#include <cstring>
 #include <future>
 
 #include "common.hpp"
@@ -11,9 +12,20 @@ namespace {
 unsigned long main_thread_ident = 0;
 }  // namespace
 
-InputTrace& LastInput() {
-  static InputTrace trace;
-  return trace;
+namespace {
+std::vector<InputTrace>& MutableInputHistory() {
+  static std::vector<InputTrace> history;
+  return history;
+}
+}  // namespace
+
+const std::vector<InputTrace>& InputHistory() { return MutableInputHistory(); }
+
+void RecordInput(const char* name, const void* data, int copies) {
+  constexpr std::size_t kKept = 8;
+  std::vector<InputTrace>& h = MutableInputHistory();
+  if (h.size() == kKept) h.erase(h.begin());
+  h.push_back({name, reinterpret_cast<std::uintptr_t>(data), copies});
 }
 
 Matrix ToMatrix(const py::handle& object, const char* name) {
@@ -39,7 +51,7 @@ Matrix ToMatrix(const py::handle& object, const char* name) {
     s0 = 8;
     s1 = 8 * rows;
   }
-  LastInput() = {reinterpret_cast<std::uintptr_t>(array.data()), copies};
+  RecordInput(name, array.data(), copies);
   using Strided = Eigen::Map<const Matrix, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
   const Strided view(static_cast<const double*>(array.data()), rows, cols,
                      Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(s1 / 8, s0 / 8));
@@ -49,6 +61,71 @@ Matrix ToMatrix(const py::handle& object, const char* name) {
 std::optional<Matrix> ToOptionalMatrix(const py::handle& object, const char* name) {
   if (object.is_none()) return std::nullopt;
   return ToMatrix(object, name);
+}
+
+namespace {
+
+// Exactly symmetric, bit for bit (so that the transposed reading is the same matrix, signed
+// zeros included), for a row-major square buffer with row stride `ld` (in doubles). Stops at
+// the first difference: a nonsymmetric matrix costs a few reads.
+bool BitwiseSymmetricRowMajor(const double* a, Eigen::Index n, Eigen::Index ld) {
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      if (std::memcmp(a + i * ld + j, a + j * ld + i, sizeof(double)) != 0) return false;
+  return true;
+}
+
+}  // namespace
+
+DenseView ToView(const py::handle& object, const char* name) {
+  DenseView view;
+  py::array array;
+  int copies = 0;
+  if (py::isinstance<py::array_t<double>>(object)) {
+    array = py::reinterpret_borrow<py::array>(object);
+  } else {  // another dtype (or a list): converted once, straight into Fortran order
+    array = py::array_t<double, py::array::f_style | py::array::forcecast>::ensure(object);
+    if (!array) throw InputError(std::string(name) + " must be a numeric array");
+    copies = 1;
+  }
+  if (array.ndim() > 2)
+    throw InputError(std::string(name) + " must be a matrix (it has " +
+                     std::to_string(array.ndim()) + " dimensions)");
+  const Eigen::Index rows = array.ndim() >= 1 ? array.shape(0) : 1;
+  const Eigen::Index cols = array.ndim() == 2 ? array.shape(1) : 1;
+  // Strides in doubles; a single row or column has no meaningful stride across it.
+  py::ssize_t s0 = array.ndim() >= 1 ? array.strides(0) : 8;
+  py::ssize_t s1 = array.ndim() == 2 ? array.strides(1) : 8 * rows;
+  if (rows <= 1) s0 = 8;
+  if (cols <= 1) s1 = 8 * std::max<Eigen::Index>(rows, 1);
+  const bool whole = s0 % 8 == 0 && s1 % 8 == 0 && s0 > 0 && s1 > 0;
+  const double* data = static_cast<const double*>(array.data());
+  if (rows * cols == 0) {
+    view.copy_.emplace(rows, cols);
+  } else if (whole && s0 == 8 && s1 >= 8 * rows) {  // column-major (Fortran order, a slice)
+    view.map_.emplace(data, rows, cols, Eigen::OuterStride<>(s1 / 8));
+  } else if (whole && s1 == 8 && s0 >= 8 * cols && rows == cols &&
+             BitwiseSymmetricRowMajor(data, rows, s0 / 8)) {  // C order, symmetric: Q^T = Q
+    view.map_.emplace(data, rows, cols, Eigen::OuterStride<>(s0 / 8));
+  } else if (whole) {  // another float64 layout: one copy into column-major storage
+    using Strided = Eigen::Map<const Matrix, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+    view.copy_.emplace(Strided(data, rows, cols,
+                               Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(s1 / 8, s0 / 8)));
+    copies = 1;
+  } else {  // reversed or unaligned views: made plain (Fortran order) first
+    array = py::array_t<double, py::array::f_style | py::array::forcecast>::ensure(array);
+    view.map_.emplace(static_cast<const double*>(array.data()), rows, cols,
+                      Eigen::OuterStride<>(std::max<Eigen::Index>(rows, 1)));
+    copies = 1;
+  }
+  RecordInput(name, array.data(), copies);
+  view.keep_ = std::move(array);
+  return view;
+}
+
+std::optional<DenseView> ToOptionalView(const py::handle& object, const char* name) {
+  if (object.is_none()) return std::nullopt;
+  return ToView(object, name);
 }
 
 bool OnMainThread() { return PyThread_get_thread_ident() == main_thread_ident; }
@@ -137,9 +214,21 @@ PYBIND11_MODULE(_covprop, m) {
 
   m.def(
       "_last_input",
-      [] { return py::make_tuple(LastInput().data, LastInput().copies); },
+      [] {
+        const std::vector<InputTrace>& h = InputHistory();
+        if (h.empty()) return py::make_tuple(std::uintptr_t{0}, 0);
+        return py::make_tuple(h.back().data, h.back().copies);
+      },
       "Debug hook for the copy test: (address of the NumPy buffer the last dense input was read "
-      "from, copies it took to reach the library).");
+      "from, copies it took to reach the library: 0 = the library reads that buffer).");
+  m.def(
+      "_last_inputs",
+      [] {
+        py::list out;
+        for (const InputTrace& t : InputHistory()) out.append(py::make_tuple(t.name, t.data, t.copies));
+        return out;
+      },
+      "Debug hook: (name, address, copies) of the last few dense inputs, oldest first.");
   BindSolvers(m);
   BindAnalysis(m);
 }
