@@ -118,8 +118,9 @@ DenseView ToView(const py::handle& object, const char* name) {
                       Eigen::OuterStride<>(std::max<Eigen::Index>(rows, 1)));
     copies = 1;
   }
-  RecordInput(name, array.data(), copies);
   view.keep_ = std::move(array);
+  // The address the library reads (Ref would copy silently if it could not bind the map).
+  RecordInput(name, view.ref().data(), copies);
   return view;
 }
 

@@ -1,6 +1,7 @@
 """Copies of the inputs, the GIL, Ctrl-C and cancellation tokens (docs/python.md)."""
 
 import _thread
+import functools
 import threading
 import time
 
@@ -144,6 +145,7 @@ def test_token_cancels_from_another_thread(root):
     assert info.value.summary.status == "cancelled"
 
 
+@functools.lru_cache(maxsize=1)
 def _endless_low_rank(n=1000):
     """A low-rank problem ADI cannot finish: a dense symmetric A with eigenvalues in
     [-1.5, -1] and one given shift -1e-6 contract the residual by about 1 - 2e-6 per step; a
