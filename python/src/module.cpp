@@ -1,7 +1,9 @@
 // The extension module covprop._covprop (docs/python.md): shared helpers, errors, Status and
 // cancellation; the solver and analysis bindings are in bind_solvers.cpp and bind_analysis.cpp.
 
-#include <cstring>
+#include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <future>
 
 #include "common.hpp"
@@ -66,12 +68,18 @@ std::optional<Matrix> ToOptionalMatrix(const py::handle& object, const char* nam
 namespace {
 
 // Exactly symmetric, bit for bit (so that the transposed reading is the same matrix, signed
-// zeros included), for a row-major square buffer with row stride `ld` (in doubles). Stops at
-// the first difference: a nonsymmetric matrix costs a few reads.
+// zeros included), for a row-major square buffer with row stride `ld` (in doubles). In 64 x 64
+// tiles, so that the mirrored (strided) reads stay in cache; stops at the first difference: a
+// nonsymmetric matrix costs a few reads.
 bool BitwiseSymmetricRowMajor(const double* a, Eigen::Index n, Eigen::Index ld) {
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = i + 1; j < n; ++j)
-      if (std::memcmp(a + i * ld + j, a + j * ld + i, sizeof(double)) != 0) return false;
+  constexpr Eigen::Index kTile = 64;
+  for (Eigen::Index ib = 0; ib < n; ib += kTile)
+    for (Eigen::Index jb = ib; jb < n; jb += kTile)
+      for (Eigen::Index i = ib; i < std::min(n, ib + kTile); ++i)
+        for (Eigen::Index j = std::max(jb, i + 1); j < std::min(n, jb + kTile); ++j)
+          if (std::bit_cast<std::uint64_t>(a[i * ld + j]) !=
+              std::bit_cast<std::uint64_t>(a[j * ld + i]))
+            return false;
   return true;
 }
 
