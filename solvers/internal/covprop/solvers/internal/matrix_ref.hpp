@@ -10,7 +10,7 @@
 
 namespace covprop::internal {
 
-using ConstMatrixRef = Eigen::Ref<const Matrix>;
+using ConstMatrixRef = Eigen::Ref<const Matrix>;  // (the alias of triangular.hpp, repeated)
 
 /// ||M||_F summed in the order Matrix::norm() uses (one linear pass) when M is contiguous, as
 /// every Matrix and every Fortran-ordered buffer is; column by column otherwise.
