@@ -15,8 +15,18 @@
 #include "covprop/core/cancel.hpp"
 #include "covprop/core/error.hpp"
 #include "covprop/core/internal/threads.hpp"
+#include "allan_phase.hpp"
 
 namespace covprop {
+
+namespace allan_detail {
+
+void ThrowNotFiniteSample(size_t row, const std::string& axis) {
+  throw InputError("Allan data: sample " + std::to_string(row + 1) + " of axis " + axis +
+                   " is not finite");
+}
+
+}  // namespace allan_detail
 
 const char* ToString(AllanSampleKind kind) {
   return kind == AllanSampleKind::kRate ? "rate" : "increment";
@@ -25,6 +35,17 @@ const char* ToString(AllanSampleKind kind) {
 bool FromString(const std::string& text, AllanSampleKind* kind) {
   if (text == "rate") *kind = AllanSampleKind::kRate;
   else if (text == "increment") *kind = AllanSampleKind::kIncrement;
+  else return false;
+  return true;
+}
+
+const char* ToString(AllanEngine engine) {
+  return engine == AllanEngine::kPhaseArray ? "phase-array" : "streaming";
+}
+
+bool FromString(const std::string& text, AllanEngine* engine) {
+  if (text == "phase-array") *engine = AllanEngine::kPhaseArray;
+  else if (text == "streaming") *engine = AllanEngine::kStreaming;
   else return false;
   return true;
 }
@@ -83,114 +104,6 @@ void AllanInterval(double avar, double edf, double confidence, double* lower, do
 
 namespace {
 
-// Averaging factors: explicit taus rounded, or the octave (or denser) grid.
-std::vector<long long> Factors(const AllanDataOptions& o, long long n) {
-  std::vector<long long> m;
-  const long long m_hi = n / 2;
-  if (!o.tau.empty()) {
-    for (double t : o.tau) {
-      const double v = std::round(t * o.rate);
-      if (v >= 1.0 && v <= static_cast<double>(m_hi)) m.push_back(static_cast<long long>(v));
-    }
-  } else {
-    const long long top = std::max<long long>(1, static_cast<long long>(o.max_fraction * n));
-    for (int j = 0;; ++j) {
-      const double v = std::round(std::pow(2.0, static_cast<double>(j) / o.points_per_octave));
-      if (v > static_cast<double>(top)) break;
-      m.push_back(static_cast<long long>(v));
-    }
-  }
-  std::sort(m.begin(), m.end());
-  m.erase(std::unique(m.begin(), m.end()), m.end());
-  return m;
-}
-
-// The phase of each axis, theta_0 = 0, theta_{p+1} = theta_p + scale (y_p - offset), built in
-// blocks of kBlock samples: inside a block a plain double running sum from 0 (its rounding is
-// bounded by the block, not by N), added to the block's base, itself summed in long double.
-constexpr size_t kBlock = 4096;
-
-// Inside a block four segments of kBlock / 4 rows, each summed from 0 by its own chain (four
-// independent additions in flight instead of one), then joined: the same bits in both passes.
-constexpr size_t kSegments = 4, kSegment = kBlock / kSegments;
-
-// Segment sums of one block of `rows` rows of one axis: *seg the totals, and with kStore
-// w[r] = the sum of v over the rows of r's segment before r, v = scale (y - offset).
-template <bool kStore, class T>
-void SegmentSums(const T* y, size_t stride, size_t rows, double offset, double scale, double* w,
-                 double* seg) {
-  double u[kSegments] = {0.0, 0.0, 0.0, 0.0};
-  if (rows == kBlock) {
-    for (size_t i = 0; i < kSegment; ++i)
-      for (size_t q = 0; q < kSegments; ++q) {
-        const size_t r = q * kSegment + i;
-        if constexpr (kStore) w[r] = u[q];
-        u[q] += scale * (static_cast<double>(y[r * stride]) - offset);
-      }
-  } else {
-    for (size_t q = 0; q < kSegments; ++q)
-      for (size_t r = q * kSegment; r < std::min(rows, (q + 1) * kSegment); ++r) {
-        if constexpr (kStore) w[r] = u[q];
-        u[q] += scale * (static_cast<double>(y[r * stride]) - offset);
-      }
-  }
-  for (size_t q = 0; q < kSegments; ++q) seg[q] = u[q];
-}
-
-// Where each segment starts within the block (o[q]); returns the block's total.
-double SegmentStarts(const double* seg, double* o) {
-  o[0] = 0.0;
-  for (size_t q = 0; q < kSegments; ++q) o[q + 1] = o[q] + seg[q];
-  return o[kSegments];
-}
-
-// The block's total sum of v (the next block's base minus this one's).
-template <class T>
-double BlockTotal(const T* y, size_t stride, size_t rows, double offset, double scale) {
-  double seg[kSegments], o[kSegments + 1];
-  SegmentSums<false>(y, stride, rows, offset, scale, nullptr, seg);
-  return SegmentStarts(seg, o);
-}
-
-// Phase values of one block: theta[r] = base + (o[q] + w[r]) for r in [0, rows); returns the
-// block's total, as BlockTotal().
-template <class T>
-double BlockPhase(const T* y, size_t stride, size_t rows, double offset, double scale, double base,
-                  double* theta) {
-  double seg[kSegments], o[kSegments + 1];
-  SegmentSums<true>(y, stride, rows, offset, scale, theta, seg);
-  const double total = SegmentStarts(seg, o);
-  for (size_t r = 0; r < rows; ++r) theta[r] = base + (o[r / kSegment] + theta[r]);
-  return total;
-}
-
-// Samples in place: axis a of row r is data[r * stride + offset[a]].
-template <class T>
-struct SampleView {
-  const T* data = nullptr;
-  size_t rows = 0, stride = 0;
-  std::vector<size_t> offset;
-};
-
-// Mean of the first samples, removed from each axis (it changes no second difference, but
-// keeps the phase small); 0 where those samples are not all finite (reported later).
-template <class T>
-std::vector<double> Offsets(const SampleView<T>& v) {
-  const size_t k = std::min<size_t>(v.rows, 4096);
-  std::vector<double> off(v.offset.size(), 0.0);
-  for (size_t a = 0; a < off.size(); ++a) {
-    double s = 0.0;
-    for (size_t r = 0; r < k; ++r) s += static_cast<double>(v.data[r * v.stride + v.offset[a]]);
-    off[a] = std::isfinite(s) && k > 0 ? s / static_cast<double>(k) : 0.0;
-  }
-  return off;
-}
-
-[[noreturn]] void ThrowNotFinite(size_t row, const std::string& axis) {
-  throw InputError("Allan data: sample " + std::to_string(row + 1) + " of axis " + axis +
-                   " is not finite");
-}
-
 // An uninitialized array of doubles in its own anonymous mapping, on transparent huge pages
 // where the kernel offers them: first-touch faults of 4 KiB pages cost more than the whole
 // computation on a virtual machine (about 1 s for 240 MB against 20 ms with 2 MiB pages).
@@ -219,8 +132,9 @@ class PhaseArray {
 // the block totals (and the finiteness check), their long double prefix sums the bases,
 // pass 2 the phases. The bits do not depend on the number of threads.
 template <class T>
-std::vector<std::unique_ptr<PhaseArray>> PhaseInPlace(const SampleView<T>& v, double scale,
+std::vector<std::unique_ptr<PhaseArray>> PhaseInPlace(const allan_detail::SampleView<T>& v, double scale,
                                                     const std::vector<std::string>& names) {
+  using namespace allan_detail;
   const size_t na = v.offset.size(), n = v.rows, blocks = (n + kBlock - 1) / kBlock;
   const std::vector<double> off = Offsets(v);
   std::vector<double> total(na * blocks);
@@ -235,7 +149,7 @@ std::vector<std::unique_ptr<PhaseArray>> PhaseInPlace(const SampleView<T>& v, do
       if (!std::isfinite(total[a * blocks + b]))
         for (size_t r = b * kBlock; r < n; ++r)
           if (!std::isfinite(static_cast<double>(v.data[r * v.stride + v.offset[a]])))
-            ThrowNotFinite(r, names[a]);
+            ThrowNotFiniteSample(r, names[a]);
   std::vector<double> base(na * blocks);
   for (size_t a = 0; a < na; ++a) {
     long double s = 0.0L;
@@ -257,31 +171,58 @@ std::vector<std::unique_ptr<PhaseArray>> PhaseInPlace(const SampleView<T>& v, do
   return theta;
 }
 
-// Sum of d_k^2, d_k = w2[k] - 2 w1[k] + w0[k], k < len: eight fixed lanes (vectorizable
-// without reassociation, the same bits on every machine), added pairwise at the end.
-double SquaredSecondDifferences(const double* w0, const double* w1, const double* w2, size_t len) {
-  double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-  size_t k = 0;
-  for (; k + 8 <= len; k += 8)
-    for (size_t l = 0; l < 8; ++l) {
-      const double d = w2[k + l] - 2.0 * w1[k + l] + w0[k + l];
-      acc[l] += d * d;
-    }
-  for (size_t l = 0; k < len; ++k, ++l) {
-    const double d = w2[k] - 2.0 * w1[k] + w0[k];
-    acc[l] += d * d;
-  }
-  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-}
-
-// Terms per chunk of k, and chunks per batch (between progress reports and cancellation
-// checks): fixed, so the partial sums and their order are the same for any thread count.
-constexpr size_t kChunk = 8192;
+// Chunks per batch (between progress reports and cancellation checks).
 constexpr size_t kBatch = 64;
+
+// The phase-array engine: sums of squared second differences from the phase arrays theta[a]
+// (n + 1 values each), in chunks of k: every axis and every tau of a chunk at once, so the phase
+// around k streams through the cache once per chunk (for m below the chunk the three windows
+// overlap). Chunk sums added exactly. False when cancelled.
+bool PhaseArraySums(const std::vector<const double*>& theta, long long n,
+                    const std::vector<long long>& ms, const std::function<void(double)>& progress,
+                    int num_threads, std::vector<double>* out) {
+  using namespace allan_detail;
+  const size_t na = theta.size(), nt = ms.size(), np = static_cast<size_t>(n) + 1;
+  std::vector<size_t> terms(nt);
+  for (size_t i = 0; i < nt; ++i) terms[i] = np - 2 * static_cast<size_t>(ms[i]);
+  const size_t chunks = (terms[0] + kChunk - 1) / kChunk;  // m[0] is the smallest
+  std::vector<AllanExactSum> sums(na * nt);
+  std::vector<double> partial(kBatch * na * nt);
+  bool cancelled = false;
+  internal::WithThreads(num_threads, [&] {
+    for (size_t c0 = 0; c0 < chunks; c0 += kBatch) {
+      if (CancellationRequested()) {
+        cancelled = true;
+        return;
+      }
+      const size_t c1 = std::min(chunks, c0 + kBatch);
+      tbb::parallel_for(c0, c1, [&](size_t c) {
+        double* part = partial.data() + (c - c0) * na * nt;
+        const size_t k0 = c * kChunk;
+        for (size_t a = 0; a < na; ++a) {
+          const double* th = theta[a];
+          for (size_t i = 0; i < nt; ++i) {
+            const size_t m = static_cast<size_t>(ms[i]);
+            const size_t len = k0 < terms[i] ? std::min(kChunk, terms[i] - k0) : 0;
+            part[a * nt + i] = SquaredSecondDifferences(th + k0, th + k0 + m, th + k0 + 2 * m, len);
+          }
+        }
+      });
+      for (size_t c = c0; c < c1; ++c)
+        for (size_t j = 0; j < na * nt; ++j) sums[j].Add(partial[(c - c0) * na * nt + j]);
+      if (progress) progress(0.1 + 0.9 * static_cast<double>(c1) / chunks);
+    }
+  });
+  if (cancelled) return false;
+  out->resize(na * nt);
+  for (size_t j = 0; j < na * nt; ++j) (*out)[j] = sums[j].Value();
+  return true;
+}
 
 }  // namespace
 
 AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDataOptions& o) {
+  using namespace allan_detail;
   const auto start = std::chrono::steady_clock::now();
   std::string why;
   if (!o.IsValid(&why)) throw InputError("AllanDataOptions: " + why);
@@ -295,6 +236,7 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
   std::vector<std::unique_ptr<PhaseArray>> owned;  // phase of a mapped source
   std::vector<std::vector<double>> acc(static_cast<size_t>(na));  // phase of a stream
   std::vector<const double*> theta(static_cast<size_t>(na), nullptr);
+  std::vector<double> sums;  // [a * nt + i], the sums of squared second differences
   long long n = 0;
   AllanMappedSamples mapped;
   if (source.Mapped(&mapped)) {
@@ -302,10 +244,24 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
       throw InputError("Allan data: the mapped source has the wrong number of axes");
     SampleView<float> v{mapped.data, mapped.rows, mapped.stride, mapped.offset};
     n = static_cast<long long>(v.rows);
-    if (n >= 4)
+    if (n >= 4 && o.engine == AllanEngine::kStreaming) {
+      out.m = Factors(o, n);
+      if (out.m.empty()) throw InputError("Allan data: no averaging time fits the record");
+      bool done = false;
+      internal::WithThreads(o.num_threads, [&] {
+        done = StreamingSecondDifferenceSums(v, scale, out.m, out.axis_names, o.progress, &sums);
+      });
+      out.samples = n;
+      if (!done) {
+        out.status = Status::kCancelled;
+        out.message = "cancelled (interrupt)";
+        return out;
+      }
+    } else if (n >= 4) {
       internal::WithThreads(o.num_threads, [&] { owned = PhaseInPlace(v, scale, out.axis_names); });
+    }
     for (size_t a = 0; a < owned.size(); ++a) theta[a] = owned[a]->get();
-    if (o.progress) o.progress(0.1);
+    if (o.progress && sums.empty()) o.progress(0.1);
   } else {
     // A stream: blocks as they come, the same block phase on a running long double base.
     const long long hint = source.size_hint();
@@ -323,7 +279,7 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
       }
       for (int a = 0; a < na; ++a) {
         for (size_t r = 0; r < rows; ++r)
-          if (!std::isfinite(block[r * na + a])) ThrowNotFinite(n + r, out.axis_names[a]);
+          if (!std::isfinite(block[r * na + a])) ThrowNotFiniteSample(n + r, out.axis_names[a]);
         std::vector<double>& t = acc[a];
         t.resize(static_cast<size_t>(n) + rows);
         base[a] += BlockPhase(block.data() + a, static_cast<size_t>(na), rows, offset[a], scale,
@@ -339,59 +295,30 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
     }
   }
   out.samples = n;
-  if (CancellationRequested()) {
-    out.status = Status::kCancelled;
-    out.message = "cancelled (interrupt) while reading";
-    return out;
+  if (sums.empty()) {
+    if (CancellationRequested()) {
+      out.status = Status::kCancelled;
+      out.message = "cancelled (interrupt) while reading";
+      return out;
+    }
+    if (n < 4)
+      throw InputError("Allan data: at least 4 samples are needed, got " + std::to_string(n));
+    out.m = Factors(o, n);
+    if (out.m.empty()) throw InputError("Allan data: no averaging time fits the record");
+    if (!PhaseArraySums(theta, n, out.m, o.progress, o.num_threads, &sums)) {
+      out.status = Status::kCancelled;
+      out.message = "cancelled (interrupt)";
+      return out;
+    }
   }
-  if (n < 4) throw InputError("Allan data: at least 4 samples are needed, got " + std::to_string(n));
-  out.m = Factors(o, n);
-  if (out.m.empty()) throw InputError("Allan data: no averaging time fits the record");
   const size_t nt = out.m.size();
   for (long long m : out.m) out.tau.push_back(static_cast<double>(m) * out.sample_period);
   out.avar.assign(na, std::vector<double>(nt));
-  // Chunks of k: every axis and every tau of a chunk at once, so the phase around k streams
-  // through the cache once per chunk (for m below the chunk the three windows overlap).
   const size_t np = static_cast<size_t>(n) + 1;
-  std::vector<size_t> terms(nt);
-  for (size_t i = 0; i < nt; ++i) terms[i] = np - 2 * static_cast<size_t>(out.m[i]);
-  const size_t chunks = (terms[0] + kChunk - 1) / kChunk;  // m[0] is the smallest
-  std::vector<long double> sums(na * nt, 0.0L);
-  std::vector<double> partial(kBatch * na * nt);
-  bool cancelled = false;
-  internal::WithThreads(o.num_threads, [&] {
-    for (size_t c0 = 0; c0 < chunks; c0 += kBatch) {
-      if (CancellationRequested()) {
-        cancelled = true;
-        return;
-      }
-      const size_t c1 = std::min(chunks, c0 + kBatch);
-      tbb::parallel_for(c0, c1, [&](size_t c) {
-        double* part = partial.data() + (c - c0) * na * nt;
-        const size_t k0 = c * kChunk;
-        for (int a = 0; a < na; ++a) {
-          const double* th = theta[a];
-          for (size_t i = 0; i < nt; ++i) {
-            const size_t m = static_cast<size_t>(out.m[i]);
-            const size_t len = k0 < terms[i] ? std::min(kChunk, terms[i] - k0) : 0;
-            part[a * nt + i] = SquaredSecondDifferences(th + k0, th + k0 + m, th + k0 + 2 * m, len);
-          }
-        }
-      });
-      for (size_t c = c0; c < c1; ++c)
-        for (size_t j = 0; j < na * nt; ++j) sums[j] += partial[(c - c0) * na * nt + j];
-      if (o.progress) o.progress(0.1 + 0.9 * static_cast<double>(c1) / chunks);
-    }
-  });
-  if (cancelled) {
-    out.status = Status::kCancelled;
-    out.message = "cancelled (interrupt)";
-    return out;
-  }
   for (int a = 0; a < na; ++a)
     for (size_t i = 0; i < nt; ++i)
-      out.avar[a][i] = static_cast<double>(sums[a * nt + i]) /
-                       (2.0 * out.tau[i] * out.tau[i] * static_cast<double>(terms[i]));
+      out.avar[a][i] = sums[a * nt + i] / (2.0 * out.tau[i] * out.tau[i] *
+                                           static_cast<double>(np - 2 * static_cast<size_t>(out.m[i])));
   // Confidence intervals from the local slope.
   out.lower.assign(na, std::vector<double>(nt));
   out.upper = out.lower;

@@ -69,6 +69,17 @@ std::unique_ptr<AllanDataSource> OpenAllanRawFloat32(const std::string& path, in
 std::unique_ptr<AllanDataSource> AllanMatrixSource(const Matrix& samples,
                                                    std::vector<std::string> names = {});
 
+/// How OverlappingAllanVariance() works through a mapped source (`docs/allan.md#data`); both
+/// give the same bits. Streams (CSV, matrix) always use the phase array.
+enum class AllanEngine {
+  /// The phase of each axis as one array of N + 1 doubles (8 (N + 1) bytes per axis).
+  kPhaseArray,
+  /// The phase rebuilt window by window from the mapping: memory independent of N.
+  kStreaming,
+};
+const char* ToString(AllanEngine engine);  ///< "phase-array", "streaming"
+bool FromString(const std::string& text, AllanEngine* engine);
+
 /// Options of OverlappingAllanVariance(); defaults are what `covprop allan DATA` uses.
 struct AllanDataOptions {
   double rate = 0.0;                         ///< sample rate [Hz], finite > 0 (required)
@@ -81,6 +92,7 @@ struct AllanDataOptions {
   double max_fraction = 0.25;
   double confidence = 0.683;                 ///< two-sided level of the bounds, in (0, 1)
   int num_threads = 0;                       ///< threads (results are bitwise independent of it)
+  AllanEngine engine = AllanEngine::kStreaming;  ///< for a mapped source
   /// Called now and then with the fraction of the work done, in [0, 1].
   std::function<void(double)> progress;
   bool IsValid(std::string* error) const;
