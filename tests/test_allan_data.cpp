@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -218,6 +219,140 @@ TEST(AllanData, BitsDoNotDependOnThreadsOrOnTheReader) {
     }
   }
   fs::remove_all(dir);
+}
+
+// Writes `raw` (rows x columns float32) to `path`.
+void WriteRaw(const std::filesystem::path& path, const std::vector<float>& raw) {
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(raw.data()), static_cast<std::streamsize>(raw.size() * 4));
+}
+
+TEST(AllanData, StreamingEngineEqualsThePhaseArray) {
+  // The streaming engine rebuilds the phase window by window (regions of offsets 0, m, 2m, each
+  // cursor starting from its own block base, pieces of the terms in parallel): it must give the
+  // phase array's bits. Record lengths around the 4096-sample blocks and 8192-term chunks, a
+  // record whose factors reach offsets beyond the 32768-term regions (N = 2^18 + 3), explicit
+  // factors up to N / 2, 1 to 3 of 4 raw columns, 1, 2 and all threads.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("covprop_allan_engine_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::mt19937_64 gen(29);
+  std::normal_distribution<float> nd;
+  for (size_t n : {4ul, 5ul, 4095ul, 4096ul, 4097ul, 8193ul, 32769ul, 262147ul}) {
+    std::vector<float> raw(4 * n);
+    float walk = 0.0f;
+    for (size_t k = 0; k < n; ++k) {
+      walk += 0.01f * nd(gen);
+      for (int c = 0; c < 4; ++c) raw[4 * k + c] = 3.0f + nd(gen) * (c + 1) + (c == 3 ? walk : 0.0f);
+    }
+    const fs::path file = dir / ("d" + std::to_string(n) + ".f32");
+    WriteRaw(file, raw);
+    for (int grid = 0; grid < 3; ++grid) {
+      AllanDataOptions o;
+      o.rate = 10.0;
+      if (grid == 1) o.points_per_octave = 3;
+      if (grid == 2)
+        for (double m : {1.0, 7.0, 4096.0, 40000.0, 65537.0, std::floor(n / 3.0), std::floor(n / 2.0)})
+          o.tau.push_back(m / o.rate);
+      for (const std::vector<std::string>& cols :
+           {std::vector<std::string>{"1"}, std::vector<std::string>{"1", "3"},
+            std::vector<std::string>{"0", "2", "3"}}) {
+        o.engine = AllanEngine::kPhaseArray;
+        o.num_threads = 1;
+        const AllanDataSummary ref = OverlappingAllanVariance(*OpenAllanRawFloat32(file.string(), 4, cols), o);
+        ASSERT_FALSE(ref.m.empty());
+        o.engine = AllanEngine::kStreaming;
+        for (int threads : {1, 2, 0}) {
+          o.num_threads = threads;
+          const AllanDataSummary s = OverlappingAllanVariance(*OpenAllanRawFloat32(file.string(), 4, cols), o);
+          ASSERT_EQ(s.m, ref.m);
+          for (size_t a = 0; a < cols.size(); ++a)
+            EXPECT_EQ(s.avar[a], ref.avar[a]) << "n " << n << " grid " << grid << " threads " << threads;
+        }
+      }
+    }
+  }
+  // A non-finite sample: the same error from both engines (the first one of the first axis).
+  std::vector<float> raw(2 * 10000, 1.0f);
+  raw[2 * 7000 + 1] = NAN;
+  raw[2 * 9000 + 0] = INFINITY;
+  WriteRaw(dir / "bad.f32", raw);
+  for (AllanEngine e : {AllanEngine::kPhaseArray, AllanEngine::kStreaming}) {
+    AllanDataOptions o;
+    o.rate = 1.0;
+    o.engine = e;
+    try {
+      OverlappingAllanVariance(*OpenAllanRawFloat32((dir / "bad.f32").string(), 2, {"0", "1"}), o);
+      ADD_FAILURE() << "no error from " << ToString(e);
+    } catch (const InputError& err) {
+      EXPECT_EQ(std::string(err.what()), "Allan data: sample 9001 of axis col0 is not finite");
+    }
+  }
+  AllanEngine e;
+  EXPECT_TRUE(FromString("phase-array", &e) && e == AllanEngine::kPhaseArray);
+  EXPECT_TRUE(FromString(ToString(AllanEngine::kStreaming), &e) && e == AllanEngine::kStreaming);
+  EXPECT_FALSE(FromString("fast", &e));
+  fs::remove_all(dir);
+}
+
+// Portable normal deviates (splitmix64 and Box–Muller), so that a chosen seed gives the same
+// data with every standard library.
+struct PortableNormal {
+  std::uint64_t state;
+  double Uniform() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return (static_cast<double>(z >> 11) + 0.5) * 0x1p-53;
+  }
+  double operator()() {
+    const double u = Uniform(), v = Uniform();
+    return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * std::numbers::pi * v);
+  }
+};
+
+TEST(AllanData, AChanceDipAtTheLargestTauIsNotReadAsWhitePhase) {
+  // White rate noise and a rate random walk, 2^16 samples: seed 7 dips at the largest tau
+  // (m = N/4, about 4 dof), a local slope of -2.3, which reads as white phase noise and gave
+  // that row's EDF, ~N/3 = 21846 (the old behaviour). The slope's standard error there is 1.2,
+  // so the previous tau's type (white rate) is kept, with its EDF (4).
+  const int n = 1 << 16;
+  PortableNormal g{7};
+  Matrix M(n, 1);
+  double walk = 0.0;
+  for (int k = 0; k < n; ++k) {
+    walk += 1e-3 * g();
+    M(k, 0) = g() + walk;
+  }
+  AllanDataOptions o;
+  o.rate = 100.0;
+  const AllanDataSummary s = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+  const size_t last = s.m.size() - 1;
+  ASSERT_EQ(s.m[last], n / 4);
+  const double mu = std::log(s.avar[0][last] / s.avar[0][last - 1]) / std::log(2.0);
+  ASSERT_EQ(AllanAlphaFromSlope(mu), 2) << mu;  // the dip is there
+  EXPECT_GT(AllanSlopeStandardError(n + 1, s.m[last - 1], s.m[last]), kResolvedSlope);
+  EXPECT_EQ(s.alpha[0][last], 0);
+  EXPECT_NEAR(s.edf[0][last], AllanEdf(0, n + 1, n / 4), 1e-12);
+  EXPECT_LT(s.edf[0][last], 10.0);
+  for (size_t i = 0; i < s.m.size(); ++i) EXPECT_NE(s.alpha[0][i], 2) << s.m[i];
+  // Genuine white phase noise (rates = differences of white phase) keeps alpha = 2 everywhere,
+  // the unresolved largest tau included (it inherits the resolved type below it).
+  PortableNormal h{8};
+  double x0 = h();
+  for (int k = 0; k < n; ++k) {
+    const double x1 = h();
+    M(k, 0) = x1 - x0;
+    x0 = x1;
+  }
+  const AllanDataSummary q = OverlappingAllanVariance(*AllanMatrixSource(M), o);
+  for (size_t i = 0; i < q.m.size(); ++i) EXPECT_EQ(q.alpha[0][i], 2) << q.m[i];
+  // By hand: nu(m = 1) = (3 (N - 1) / 2 - 2 (N - 2) / N) 4/9 = 43689.1, nu(2) = 37448.3,
+  // sqrt(2/43689.1 + 2/37448.3) / ln 2 = 0.0143681.
+  EXPECT_NEAR(AllanSlopeStandardError(n + 1, 1, 2), 0.0143681, 1e-6);
+  EXPECT_THROW(AllanSlopeStandardError(n + 1, 2, 2), InputError);
+  EXPECT_THROW(AllanSlopeStandardError(10, 2, 5), InputError);
 }
 
 TEST(AllanData, EdfLimits) {

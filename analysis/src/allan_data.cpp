@@ -88,6 +88,15 @@ double AllanEdf(int alpha, long long n_phase, long long m) {
   }
 }
 
+double AllanSlopeStandardError(long long n_phase, long long m_lo, long long m_hi) {
+  if (!(m_lo >= 1 && m_hi > m_lo && n_phase >= 2 * m_hi + 1))
+    throw InputError("AllanSlopeStandardError: need 1 <= m_lo < m_hi and N >= 2 m_hi + 1");
+  // Var ln(chi^2_nu / nu) ~ 2 / nu, nu the white-rate EDF (floored at 1, as the intervals).
+  const double v_lo = 2.0 / std::max(1.0, AllanEdf(0, n_phase, m_lo)),
+               v_hi = 2.0 / std::max(1.0, AllanEdf(0, n_phase, m_hi));
+  return std::sqrt(v_lo + v_hi) / std::log(static_cast<double>(m_hi) / static_cast<double>(m_lo));
+}
+
 int AllanAlphaFromSlope(double mu) {
   if (!std::isfinite(mu)) return 0;
   if (mu < -1.5) return 2;
@@ -330,7 +339,13 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
       double mu = std::numeric_limits<double>::quiet_NaN();
       if (hi > lo && out.avar[a][lo] > 0.0 && out.avar[a][hi] > 0.0)
         mu = std::log(out.avar[a][hi] / out.avar[a][lo]) / std::log(out.tau[hi] / out.tau[lo]);
-      const int alpha = AllanAlphaFromSlope(mu);
+      int alpha = AllanAlphaFromSlope(mu);
+      // White phase noise keeps about N/2 degrees of freedom at every m; read it only where the
+      // slope is resolved, else a chance dip among few terms pins the curve there
+      // (docs/allan.md#confidence-intervals): then the previous tau's type.
+      if (alpha == 2 && !(hi > lo && AllanSlopeStandardError(n + 1, out.m[lo], out.m[hi]) <=
+                                         kResolvedSlope))
+        alpha = i > 0 ? out.alpha[a][i - 1] : 0;
       const double edf = std::max(1.0, AllanEdf(alpha, n + 1, out.m[i]));
       out.alpha[a][i] = alpha;
       out.edf[a][i] = edf;

@@ -126,7 +126,16 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
 double AllanEdf(int alpha, long long n_phase, long long m);
 /// Noise exponent alpha for a local log-log slope mu of the Allan variance (alpha = -mu - 1,
 /// rounded into {2, 0, -1, -2}; slopes below -1.5 read as white phase noise, alpha = 2).
+/// OverlappingAllanVariance() accepts alpha = 2 only where the slope is resolved (its standard
+/// error at most kResolvedSlope); elsewhere it keeps the previous tau's type.
 int AllanAlphaFromSlope(double mu);
+/// Standard error of the log-log slope between factors m_lo < m_hi of n_phase phase points:
+/// sqrt(2/nu_lo + 2/nu_hi) / ln(m_hi / m_lo), nu the white-rate EDF (the two estimates taken
+/// as independent, which overstates it). InputError unless 1 <= m_lo < m_hi, N >= 2 m_hi + 1.
+double AllanSlopeStandardError(long long n_phase, long long m_lo, long long m_hi);
+/// Largest slope standard error at which a white-phase reading is accepted: half the distance
+/// from white rate (slope -1) to the white-phase threshold (-1.5).
+inline constexpr double kResolvedSlope = 0.25;
 /// The two-sided chi-square interval [lower, upper] at `confidence` for an Allan variance
 /// estimate with `edf` degrees of freedom.
 void AllanInterval(double avar, double edf, double confidence, double* lower, double* upper);
