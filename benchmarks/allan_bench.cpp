@@ -4,11 +4,13 @@
 /// baseline; the goal is at most 4x it). The file has COVPROP_ALLAN_BENCH_SAMPLES rows (default
 /// 1e8, 1.2 GB; use 1e6 to 1e7 for a quick run) and is written once to the temporary directory
 /// (COVPROP_ALLAN_BENCH_DIR overrides it) and removed at exit. Cached runs see the file in the
-/// page cache; cold runs (cold:1, root only) empty it before the read and before the Allan
-/// variance, so each reads the file from the disk once.
+/// page cache; cold runs (cold:1) evict the file from it before the read and before the Allan
+/// variance, so each reads the file from the disk once. engine:0 the phase array, engine:1 the
+/// streaming engine (docs/allan.md#data).
 
 #include <benchmark/benchmark.h>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -89,30 +91,33 @@ double SequentialRead(const std::string& path) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Empties the page cache (root only); false where that is not allowed.
-bool DropCaches() {
-  ::sync();
-  std::FILE* f = std::fopen("/proc/sys/vm/drop_caches", "w");
-  if (!f) return false;
-  const bool ok = std::fputs("3\n", f) >= 0;
-  return std::fclose(f) == 0 && ok;
+// Evicts the file's pages from the page cache (posix_fadvise DONTNEED: no root needed, no other
+// file touched); false where that fails.
+bool EvictFile(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) return false;
+  const bool ok = ::posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED) == 0;
+  ::close(fd);
+  return ok;
 }
 
 // The overlapping Allan variance of the 3 axes on the octave grid (memory-mapped reader),
 // each iteration against one sequential read of the same file just before it: counters
 // read_ms, allan_ms and ratio (of the last iteration). Arg 0: threads (0 = all); arg 1: 1 =
-// cold, the page cache emptied before the read and again before the Allan variance.
+// cold, the file evicted from the page cache before the read and again before the Allan
+// variance; arg 2: the engine (0 phase array, 1 streaming).
 void BM_AllanOverlapping3Axes(benchmark::State& state) {
   const AllanFile& f = File();
   AllanDataOptions o;
   o.rate = 100.0;
   o.num_threads = static_cast<int>(state.range(0));
   const bool cold = state.range(1) != 0;
+  o.engine = state.range(2) != 0 ? AllanEngine::kStreaming : AllanEngine::kPhaseArray;
   size_t points = 0;
   double read = 0.0, allan = 0.0;
   for (auto _ : state) {
-    if (cold && !DropCaches()) {
-      state.SkipWithError("cold run: /proc/sys/vm/drop_caches is not writable");
+    if (cold && !EvictFile(f.path())) {
+      state.SkipWithError("cold run: cannot evict the file from the page cache");
       return;
     }
     read = SequentialRead(f.path());
@@ -120,7 +125,7 @@ void BM_AllanOverlapping3Axes(benchmark::State& state) {
       state.SkipWithError("cannot open the benchmark file");
       return;
     }
-    if (cold) DropCaches();
+    if (cold) EvictFile(f.path());
     const auto t0 = std::chrono::steady_clock::now();
     const AllanDataSummary s = OverlappingAllanVariance(*OpenAllanRawFloat32(f.path(), 3), o);
     allan = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -137,8 +142,8 @@ void BM_AllanOverlapping3Axes(benchmark::State& state) {
 }
 
 BENCHMARK(BM_AllanOverlapping3Axes)
-    ->ArgsProduct({{1, 0}, {0, 1}})
-    ->ArgNames({"threads", "cold"})
+    ->ArgsProduct({{1, 0}, {0, 1}, {0, 1}})
+    ->ArgNames({"threads", "cold", "engine"})
     ->Unit(benchmark::kMillisecond)
     ->UseManualTime();
 

@@ -74,7 +74,11 @@ inline double BlockPhase(const T* y, size_t stride, size_t rows, double offset, 
   double seg[kSegments], o[kSegments + 1];
   SegmentSums<true>(y, stride, rows, offset, scale, theta, seg);
   const double total = SegmentStarts(seg, o);
-  for (size_t r = 0; r < rows; ++r) theta[r] = base + (o[r / kSegment] + theta[r]);
+  for (size_t q = 0; q < kSegments; ++q) {  // segment by segment: o[q] fixed, vectorizable
+    const double oq = o[q];
+    for (size_t r = q * kSegment; r < std::min(rows, (q + 1) * kSegment); ++r)
+      theta[r] = base + (oq + theta[r]);
+  }
   return total;
 }
 
