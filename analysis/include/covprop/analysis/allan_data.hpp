@@ -3,10 +3,11 @@
 /// The overlapping Allan variance of recorded sensor data (`docs/allan.md#data`): rate samples
 /// y_k or increment samples (y integrated over each sample) at a known sample rate, up to 6
 /// axes, read block by block from a CSV file, a raw little-endian float32 file (memory
-/// mapped) or a matrix. Per axis the phase \f$\theta_k\f$ (cumulative sum, compensated) is the
-/// one array of doubles held (built in blocks: a double sum inside each block of 4096 samples on
-/// a long double running base, so rounding does not grow with N); each tau = m tau0 costs O(N),
-/// all tau of a chunk of k at once (the phase streams through the cache once per chunk):
+/// mapped) or a matrix. Per axis the phase \f$\theta_k\f$ (cumulative sum, built in blocks: a
+/// double sum inside each block of 4096 samples on a long double running base, so rounding does
+/// not grow with N) is either held as one array of doubles or, for a mapped file by default,
+/// rebuilt window by window from the mapping with the same bits (memory independent of N,
+/// AllanEngine); each tau = m tau0 costs O(N), all tau of a chunk of k at once:
 /// \f[ \sigma^2(\tau) = \frac{1}{2\tau^2 (N_\theta - 2m)} \sum_{k=0}^{N_\theta - 2m - 1}
 ///     (\theta_{k+2m} - 2\theta_{k+m} + \theta_k)^2, \quad N_\theta = N + 1. \f]
 /// Confidence intervals: chi-square with the equivalent degrees of freedom of Howe, Allan and
