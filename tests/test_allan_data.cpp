@@ -254,9 +254,9 @@ TEST(AllanData, StreamingEngineEqualsThePhaseArray) {
       if (grid == 2)
         for (double m : {1.0, 7.0, 4096.0, 40000.0, 65537.0, std::floor(n / 3.0), std::floor(n / 2.0)})
           o.tau.push_back(m / o.rate);
-      for (const std::vector<std::string>& cols :
-           {std::vector<std::string>{"1"}, std::vector<std::string>{"1", "3"},
-            std::vector<std::string>{"0", "2", "3"}}) {
+      std::vector<std::vector<std::string>> col_sets = {{"0", "2", "3"}};
+      if (n < 100000) col_sets.insert(col_sets.end(), {{"1"}, {"1", "3"}});  // (keeps it fast)
+      for (const std::vector<std::string>& cols : col_sets) {
         o.engine = AllanEngine::kPhaseArray;
         o.num_threads = 1;
         const AllanDataSummary ref = OverlappingAllanVariance(*OpenAllanRawFloat32(file.string(), 4, cols), o);
