@@ -3,10 +3,11 @@
 /// The overlapping Allan variance of recorded sensor data (`docs/allan.md#data`): rate samples
 /// y_k or increment samples (y integrated over each sample) at a known sample rate, up to 6
 /// axes, read block by block from a CSV file, a raw little-endian float32 file (memory
-/// mapped) or a matrix. Per axis the phase \f$\theta_k\f$ (cumulative sum, compensated) is the
-/// one array of doubles held (built in blocks: a double sum inside each block of 4096 samples on
-/// a long double running base, so rounding does not grow with N); each tau = m tau0 costs O(N),
-/// all tau of a chunk of k at once (the phase streams through the cache once per chunk):
+/// mapped) or a matrix. Per axis the phase \f$\theta_k\f$ (cumulative sum, built in blocks: a
+/// double sum inside each block of 4096 samples on a long double running base, so rounding does
+/// not grow with N) is either held as one array of doubles or, for a mapped file by default,
+/// rebuilt window by window from the mapping with the same bits (memory independent of N,
+/// AllanEngine); each tau = m tau0 costs O(N), all tau of a chunk of k at once:
 /// \f[ \sigma^2(\tau) = \frac{1}{2\tau^2 (N_\theta - 2m)} \sum_{k=0}^{N_\theta - 2m - 1}
 ///     (\theta_{k+2m} - 2\theta_{k+m} + \theta_k)^2, \quad N_\theta = N + 1. \f]
 /// Confidence intervals: chi-square with the equivalent degrees of freedom of Howe, Allan and
@@ -69,6 +70,17 @@ std::unique_ptr<AllanDataSource> OpenAllanRawFloat32(const std::string& path, in
 std::unique_ptr<AllanDataSource> AllanMatrixSource(const Matrix& samples,
                                                    std::vector<std::string> names = {});
 
+/// How OverlappingAllanVariance() works through a mapped source (`docs/allan.md#data`); both
+/// give the same bits. Streams (CSV, matrix) always use the phase array.
+enum class AllanEngine {
+  /// The phase of each axis as one array of N + 1 doubles (8 (N + 1) bytes per axis).
+  kPhaseArray,
+  /// The phase rebuilt window by window from the mapping: memory independent of N.
+  kStreaming,
+};
+const char* ToString(AllanEngine engine);  ///< "phase-array", "streaming"
+bool FromString(const std::string& text, AllanEngine* engine);
+
 /// Options of OverlappingAllanVariance(); defaults are what `covprop allan DATA` uses.
 struct AllanDataOptions {
   double rate = 0.0;                         ///< sample rate [Hz], finite > 0 (required)
@@ -81,6 +93,7 @@ struct AllanDataOptions {
   double max_fraction = 0.25;
   double confidence = 0.683;                 ///< two-sided level of the bounds, in (0, 1)
   int num_threads = 0;                       ///< threads (results are bitwise independent of it)
+  AllanEngine engine = AllanEngine::kStreaming;  ///< for a mapped source
   /// Called now and then with the fraction of the work done, in [0, 1].
   std::function<void(double)> progress;
   bool IsValid(std::string* error) const;
@@ -114,7 +127,16 @@ AllanDataSummary OverlappingAllanVariance(AllanDataSource& source, const AllanDa
 double AllanEdf(int alpha, long long n_phase, long long m);
 /// Noise exponent alpha for a local log-log slope mu of the Allan variance (alpha = -mu - 1,
 /// rounded into {2, 0, -1, -2}; slopes below -1.5 read as white phase noise, alpha = 2).
+/// OverlappingAllanVariance() accepts alpha = 2 only where the slope is resolved (its standard
+/// error at most kResolvedSlope); elsewhere it keeps the previous tau's type.
 int AllanAlphaFromSlope(double mu);
+/// Standard error of the log-log slope between factors m_lo < m_hi of n_phase phase points:
+/// sqrt(2/nu_lo + 2/nu_hi) / ln(m_hi / m_lo), nu the white-rate EDF (the two estimates taken
+/// as independent, which overstates it). InputError unless 1 <= m_lo < m_hi, N >= 2 m_hi + 1.
+double AllanSlopeStandardError(long long n_phase, long long m_lo, long long m_hi);
+/// Largest slope standard error at which a white-phase reading is accepted: half the distance
+/// from white rate (slope -1) to the white-phase threshold (-1.5).
+inline constexpr double kResolvedSlope = 0.25;
 /// The two-sided chi-square interval [lower, upper] at `confidence` for an Allan variance
 /// estimate with `edf` degrees of freedom.
 void AllanInterval(double avar, double edf, double confidence, double* lower, double* upper);
