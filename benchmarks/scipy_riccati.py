@@ -3,7 +3,8 @@
 
     scipy_riccati.py collections DIR [--out FILE]
     scipy_riccati.py dense DIR BENCH_JSON [--out FILE]
-    scipy_riccati.py rail RAIL_DIR COVPROP [--sizes N,...] [--radi] [--bench BENCH] [--out FILE]
+    scipy_riccati.py rail RAIL_DIR COVPROP [--sizes N,...] [--radi] [--bench BENCH]
+                     [--baseline-bench BENCH] [--repetitions R] [--out FILE]
 
 dense: the problems that covprop-bench's riccati cases wrote to DIR (COVPROP_BENCH_RICCATI_DIR)
 timed with solve_continuous_are / solve_discrete_are (process CPU time, like covprop-bench),
@@ -18,7 +19,10 @@ are CPU seconds (user + system: the tool's from the kernel, SciPy's process_time
 loaded machine does not distort the ratio; run with OPENBLAS_NUM_THREADS=1. The tool's time
 includes reading the files and writing Z as text (the SciPy time excludes reading); with
 --bench, covprop-bench's BM_LowRankRailExact gives the library's own CPU time (with the exact
-residual, like the tool), and the SciPy ratio is taken against it.
+residual, like the tool), and the SciPy ratio is taken against it; it also runs with two BLAS
+threads (wall time, the only time that counts the BLAS helper threads). With --repetitions R
+every timed case runs R times, interleaved (library, library with 2 threads, the
+--baseline-bench build, SciPy; then again), and the minimum of each is reported.
 
 DIR is what covprop-riccati-collections wrote (cases.tsv and one folder of Matrix Market files
 per case). For every case SciPy's solve_continuous_are / solve_discrete_are solves the regulator
@@ -253,60 +257,97 @@ def lr_adi(A, E, B, tol=1e-10, nshifts=16, maxit=500):
     return np.hstack(cols), it, res
 
 
+def bench_seconds(bench, n, threads):
+    """BM_LowRankRailExact/n of covprop-bench (the library solve with its exact residual, as
+    the tool does): (CPU seconds of the main thread, wall seconds), with `threads` BLAS
+    threads. With one thread the main thread does all of LR-ADI's work, so its CPU time is the
+    solve's; with more, only the wall time counts the BLAS helpers."""
+    import json
+    import subprocess
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(threads))
+    out = subprocess.run([bench, f"--benchmark_filter=^BM_LowRankRailExact/{n}/",
+                          "--benchmark_format=json"], capture_output=True, text=True, env=env)
+    for b in json.loads(out.stdout).get("benchmarks", []):
+        if not b.get("error_occurred"):
+            unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b.get("time_unit", "s")]
+            return b["cpu_time"] * unit, b["real_time"] * unit
+    return None, None
+
+
 def rail(args):
+    """Per size, R repetitions interleaved: covprop-bench with 1 BLAS thread (CPU), the same
+    with 2 (wall), the --baseline-bench build with 1 (CPU), SciPy's LR-ADI (CPU); min of each."""
     import json
     import subprocess
     import tempfile
     import time
-    lines = ["| n | covprop library s (covprop-bench) | covprop lyap --b s (tool, with I/O) | "
-             "SciPy LR-ADI s | SciPy / covprop library | covprop iterations, rank"
-             " | SciPy iterations, rank, ‖WᵀW‖/‖BᵀB‖ |"
-             + (" covprop riccati --b s (tool) | RADI / lyap (tools) | RADI relative residual, "
-                "iterations, rank |" if args.radi else ""),
-             "| --- | --- | --- | --- | --- | --- | --- |"
-             + (" --- | --- | --- |" if args.radi else "")]
+    reps = max(1, args.repetitions)
+    base = args.baseline_bench
+    head = ["n", "covprop library s (1 thread, CPU)", "SciPy LR-ADI s (CPU)",
+            "SciPy / covprop"]
+    if base:
+        head += ["baseline library s (1 thread, CPU)", "baseline / covprop"]
+    head += ["covprop library s (2 threads, wall)", "SciPy / covprop (2 threads)",
+             "covprop lyap --b s (tool, with I/O)", "covprop iterations, rank",
+             "SciPy iterations, rank, ‖WᵀW‖/‖BᵀB‖"]
+    if args.radi:
+        head += ["covprop riccati --b s (tool)", "RADI / lyap (tools)",
+                 "RADI relative residual, iterations, rank"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     tmp = tempfile.mkdtemp()
     eye = os.path.join(tmp, "I6.mtx")
     scipy.io.mmwrite(eye, np.eye(6))
+
+    def tool(*cmd):
+        """The command's JSON and its CPU time (user + system, from the kernel)."""
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        out = subprocess.run([args.covprop, *cmd, "--json"], capture_output=True, text=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return json.loads(out.stdout), cpu
+
+    def best(xs):
+        xs = [x for x in xs if x is not None]
+        return min(xs) if xs else None
+
+    def g(x):
+        return "–" if x is None else f"{x:.3g}"
+
+    def ratio(a, b):
+        return "–" if a is None or b is None else f"{a / b:.2f}"
+
     for n in [int(x) for x in args.sizes.split(",")]:
         f = {k: os.path.join(args.rail_dir, f"rail_{n}_{k}.mtx") for k in "ABCE"}
         if not all(os.path.exists(p) for p in f.values()):
-            lines.append(f"| {n} | no data | | | | |")
+            lines.append(f"| {n} | no data |" + " |" * (len(head) - 2))
             continue
-        def tool(*cmd):
-            """The command's JSON and its CPU time (user + system, from the kernel)."""
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            out = subprocess.run([args.covprop, *cmd, "--json"], capture_output=True, text=True)
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-            return json.loads(out.stdout), cpu
-        ly, t_ly = tool("lyap", "continuous", f["A"], "--b", f["B"], "--e", f["E"], "--factor",
-                        os.path.join(tmp, "Zl.mtx"))
         A = scipy.io.mmread(f["A"]).tocsc()
         E = scipy.io.mmread(f["E"]).tocsc()
         B = read(f["B"])
-        t0 = time.process_time()
-        Z, it, res = lr_adi(A, E, B)
-        t_sp = time.process_time() - t0
-        t_lib = None
-        if args.bench:
-            # BM_LowRankRailExact: the library solve with its exact residual, as the tool
-            # does, one BLAS thread; main-thread CPU time (LR-ADI runs on that thread).
-            out = subprocess.run([args.bench, f"--benchmark_filter=^BM_LowRankRailExact/{n}/",
-                                  "--benchmark_format=json"], capture_output=True, text=True)
-            for b in json.loads(out.stdout).get("benchmarks", []):
-                if not b.get("error_occurred"):
-                    t_lib = b["cpu_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3,
-                                             "s": 1.0}[b.get("time_unit", "s")]
-        row = (f"| {n} | {t_lib:.3g} | " if t_lib else f"| {n} | – | ") + (
-               f"{t_ly:.3g} | {t_sp:.3g} | "
-               f"{t_sp / t_lib:.2f} | " if t_lib else f"{t_ly:.3g} | {t_sp:.3g} | – | ") + (
-               f"{ly['iterations']}, {ly['rank']} | {it}, {Z.shape[1]}, {res:.1e} |")
+        lib1, lib2, old1, sp = [], [], [], []
+        for _ in range(reps):
+            if args.bench:
+                lib1.append(bench_seconds(args.bench, n, 1)[0])
+                lib2.append(bench_seconds(args.bench, n, 2)[1])
+            if base:
+                old1.append(bench_seconds(base, n, 1)[0])
+            t0 = time.process_time()
+            Z, it, res = lr_adi(A, E, B)
+            sp.append(time.process_time() - t0)
+        ly, t_ly = tool("lyap", "continuous", f["A"], "--b", f["B"], "--e", f["E"], "--factor",
+                        os.path.join(tmp, "Zl.mtx"))
+        l1, l2, o1, s1 = best(lib1), best(lib2), best(old1), best(sp)
+        cells = [str(n), g(l1), g(s1), ratio(s1, l1)]
+        if base:
+            cells += [g(o1), ratio(o1, l1)]
+        cells += [g(l2), ratio(s1, l2), g(t_ly), f"{ly['iterations']}, {ly['rank']}",
+                  f"{it}, {Z.shape[1]}, {res:.1e}"]
         if args.radi:
             ra, t_ra = tool("riccati", "continuous", f["A"], f["C"], eye, "--b", f["B"], "--e",
                             f["E"], "--factor", os.path.join(tmp, "Zr.mtx"))
-            row += (f" {t_ra:.3g} | {t_ra / t_ly:.2f} | "
-                    f"{fmt(ra['relative_residual'])}, {ra['iterations']}, {ra['rank']} |")
+            cells += [g(t_ra), ratio(t_ra, t_ly),
+                      f"{fmt(ra['relative_residual'])}, {ra['iterations']}, {ra['rank']}"]
+        row = "| " + " | ".join(cells) + " |"
         lines.append(row)
         print(row, file=sys.stderr, flush=True)
     emit("\n".join(lines) + "\n", args.out)
@@ -339,6 +380,10 @@ def main():
     r.add_argument("--sizes", default="1357,5177,20209")
     r.add_argument("--radi", action="store_true")
     r.add_argument("--bench", help="covprop-bench, for the library's CPU time")
+    r.add_argument("--baseline-bench", help="a second covprop-bench (e.g. the main branch's), "
+                   "timed interleaved with --bench")
+    r.add_argument("--repetitions", type=int, default=1,
+                   help="interleaved repetitions per size; the minimum is reported")
     r.add_argument("--out")
     r.set_defaults(run=rail)
     args = p.parse_args()

@@ -2,20 +2,26 @@
 // solve residuals of (alpha A + beta E) X = R for real and complex beta, with and without E,
 // the CHOLMOD path (symmetric definite, either sign) against the UMFPACK path, the fallback
 // from CHOLMOD to LU when CHOLMOD refuses a matrix, and exactly or numerically singular
-// combinations reported as Status::kSingular (the rcond floor).
+// combinations reported as Status::kSingular (the rcond floor). Also the two dense kernels
+// of the low-rank solvers: the panelled sparse times dense product (bitwise equal to Eigen's)
+// and the Householder triangle of the exact residuals.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <complex>
 #include <memory>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <Eigen/QR>
 #include <Eigen/SparseCore>
 
+#include "covprop/solvers/internal/lr_qr.hpp"
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
+#include "covprop/solvers/internal/lr_sparse_product.hpp"
 #include "test_support.hpp"
 
 namespace covprop {
@@ -273,6 +279,75 @@ TEST(LowRankFactor, ConditionFloorIsTheSingularityThreshold) {
     EXPECT_EQ(identity.Factor(0.0, -1.0, &f, &message), Status::kSuccess) << message;
     EXPECT_EQ(identity.Factor(0.0, -1.0, &f, &message, 1.5), Status::kSingular) << cholesky;
   }
+}
+
+// A random sparse n x n' matrix with about `per_col` entries per column (some duplicates
+// summed, some columns empty), and a CSC layout that Eigen's product and the kernel both read.
+Sparse RandomSparse(Eigen::Index rows, Eigen::Index cols, int per_col, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_int_distribution<Eigen::Index> row(0, rows - 1);
+  std::uniform_int_distribution<int> count(0, 2 * per_col);
+  std::normal_distribution<double> value;
+  Triplets t;
+  for (Eigen::Index j = 0; j < cols; ++j)
+    for (int k = count(gen); k > 0; --k) t.emplace_back(row(gen), j, value(gen));
+  Sparse M(rows, cols);
+  M.setFromTriplets(t.begin(), t.end());
+  M.makeCompressed();
+  return M;
+}
+
+TEST(LowRankProduct, BitwiseEqualToEigenForEveryPanelWidth) {
+  const Sparse S = RandomSparse(57, 43, 4, 7);
+  for (Eigen::Index k : {1, 2, 3, 5, 7, 8, 9, 15, 16, 17, 23}) {
+    Matrix X = Matrix::Random(43, k);
+    const Matrix expected = S * X;
+    Matrix Y(57, k);
+    internal::lr::SparseTimesDense(S, X, Y);
+    EXPECT_EQ((Y - expected).cwiseAbs().maxCoeff(), 0.0) << "k = " << k;
+  }
+}
+
+TEST(LowRankProduct, WritesIntoAColumnBlockAndHandlesUncompressedInput) {
+  Sparse S = RandomSparse(30, 30, 3, 11);
+  const Matrix X = Matrix::Random(30, 10);
+  Matrix U = Matrix::Constant(30, 14, 7.0);
+  internal::lr::SparseTimesDense(S, X, U.middleCols(2, 10));
+  EXPECT_EQ((U.middleCols(2, 10) - S * X).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_TRUE((U.leftCols(2).array() == 7.0).all());   // untouched around the block
+  EXPECT_TRUE((U.rightCols(2).array() == 7.0).all());
+  S.reserve(Eigen::VectorXi::Constant(30, 1));  // uncompressed now (Eigen's product is used)
+  S.coeffRef(29, 0) += 2.0;
+  ASSERT_FALSE(S.isCompressed());
+  Matrix Y(30, 10);
+  internal::lr::SparseTimesDense(S, X, Y);
+  EXPECT_LE((Y - Matrix(S * X)).cwiseAbs().maxCoeff(), 1e-14);
+}
+
+TEST(LowRankQr, TriangleReproducesAKnownFactor) {
+  // U = Q0 R0 with Q0 orthonormal and R0 upper triangular: T = D R0 with D = diag(+-1).
+  const Eigen::Index n = 200, c = 90;
+  const Matrix Q0 = Eigen::HouseholderQR<Matrix>(Matrix::Random(n, c)).householderQ() *
+                    Matrix::Identity(n, c);
+  Matrix R0 = Matrix(Matrix::Random(c, c).triangularView<Eigen::Upper>());
+  R0.diagonal() = R0.diagonal().cwiseAbs().array() + 1.0;
+  Matrix U = Q0 * R0, T;
+  ASSERT_TRUE(internal::lr::HouseholderTriangle(&U, &T));
+  ASSERT_EQ(T.rows(), c);
+  ASSERT_EQ(T.cols(), c);
+  EXPECT_TRUE(Matrix(T.triangularView<Eigen::StrictlyLower>()).isZero(0.0));
+  const Matrix D = T.diagonal().cwiseSign().asDiagonal();
+  EXPECT_LE((D * T - R0).norm(), 1e-13 * R0.norm());
+}
+
+TEST(LowRankQr, WideMatrixGivesTheUpperTrapezoid) {
+  // c > n: T is c x c with rows beyond n zero, and T^T T = U^T U.
+  const Matrix U0 = Matrix::Random(5, 9);
+  Matrix U = U0, T;
+  ASSERT_TRUE(internal::lr::HouseholderTriangle(&U, &T));
+  ASSERT_EQ(T.rows(), 9);
+  EXPECT_TRUE(T.bottomRows(4).isZero(0.0));
+  EXPECT_LE((T.transpose() * T - U0.transpose() * U0).norm(), 1e-13 * U0.squaredNorm());
 }
 
 }  // namespace

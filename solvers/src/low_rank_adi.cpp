@@ -193,7 +193,7 @@ void AdiSolver::RealShiftStep(const LrFactor& f, double pr, Loop* loop, ChunkedF
   Matrix& EV = loop->EV;
   f.Solve(W, &V);
   if (has_e_) {
-    EV.noalias() = E_ * V;
+    SparseTimesDense(E_, V, EV);
     W.noalias() -= (2.0 * pr) * EV;
   } else {
     W.noalias() -= (2.0 * pr) * V;
@@ -214,7 +214,7 @@ void AdiSolver::ComplexPairStep(const LrFactor& f, Complex q, Loop* loop, Chunke
   Matrix Vi = std::sqrt(delta * delta + 1.0) * V.imag();
   // W <- W - 2 Re(p) E (V + V2) with V2 = conj(V) + 2 delta Im(V) = W + gamma^2 E Vr.
   if (has_e_) {
-    EV.noalias() = E_ * Vr;
+    SparseTimesDense(E_, Vr, EV);
     W.noalias() += (gamma * gamma) * EV;
   } else {
     W.noalias() += (gamma * gamma) * Vr;

@@ -13,11 +13,7 @@
 #include <vector>
 
 #include "covprop/solvers/internal/lr_adi_solver.hpp"
-
-extern "C" {
-void dgeqrf_(const int* m, const int* n, double* a, const int* lda, double* tau, double* work,
-             const int* lwork, int* info);
-}
+#include "covprop/solvers/internal/lr_qr.hpp"
 
 namespace covprop {
 
@@ -32,28 +28,17 @@ double LowRankResidualNorm(EquationKind kind, const SparseMatrix& A, const Matri
   const Eigen::Index c = 2 * r + m;
   Matrix U(n, c);
   AdviseHugePages(U.data(), U.size());
-  U.leftCols(r).noalias() = A * Z;
+  internal::lr::SparseTimesDense(A, Z, U.leftCols(r));
   if (E) {
-    U.middleCols(r, r).noalias() = *E * Z;
+    internal::lr::SparseTimesDense(*E, Z, U.middleCols(r, r));
   } else {
     U.middleCols(r, r) = Z;
   }
   U.rightCols(m) = B;
   // T: the c x c upper triangle of U = Q T (rows beyond n are zero when c > n).
-  Matrix T = Matrix::Zero(c, c);
-  if (c > 0 && n > 0) {
-    const int mi = static_cast<int>(n), ci = static_cast<int>(c), lda = mi;
-    std::vector<double> tau(std::min(n, c));
-    int info = 0, lwork = -1;
-    double query = 0.0;
-    dgeqrf_(&mi, &ci, U.data(), &lda, tau.data(), &query, &lwork, &info);
-    lwork = std::max(1, static_cast<int>(query));
-    std::vector<double> work(lwork);
-    dgeqrf_(&mi, &ci, U.data(), &lda, tau.data(), work.data(), &lwork, &info);
-    if (info != 0) return std::numeric_limits<double>::quiet_NaN();  // a residual we cannot form
-    const Eigen::Index rows = std::min(n, c);
-    T.topRows(rows) = U.topRows(rows).triangularView<Eigen::Upper>();
-  }
+  Matrix T;
+  if (!internal::lr::HouseholderTriangle(&U, &T))
+    return std::numeric_limits<double>::quiet_NaN();  // a residual we cannot form
   const auto T1 = T.leftCols(r), T2 = T.middleCols(r, r), T3 = T.rightCols(m);
   Matrix S = T3 * T3.transpose();
   if (kind == EquationKind::kContinuous) {

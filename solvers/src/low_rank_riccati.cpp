@@ -53,7 +53,12 @@ bool IsSymmetric(const SparseMatrix& M, double tol) {
   return dmax <= tol * mmax;
 }
 
-Matrix TimesE(const SparseMatrix* E, const Matrix& F) { return E ? Matrix(*E * F) : F; }
+Matrix TimesE(const SparseMatrix* E, const Matrix& F) {
+  if (!E) return F;
+  Matrix out(E->rows(), F.cols());
+  internal::lr::SparseTimesDense(*E, F, out);
+  return out;
+}
 CMatrix TimesE(const SparseMatrix* E, const CMatrix& F) {
   if (!E) return F;
   const Matrix re = *E * Matrix(F.real()), im = *E * Matrix(F.imag());

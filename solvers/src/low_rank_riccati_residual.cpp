@@ -17,12 +17,9 @@
 
 #include "covprop/core/error.hpp"
 #include "covprop/solvers/internal/lr_adi_solver.hpp"  // Num, AdviseHugePages
+#include "covprop/solvers/internal/lr_qr.hpp"
+#include "covprop/solvers/internal/lr_sparse_product.hpp"
 #include "low_rank_riccati_internal.hpp"
-
-extern "C" {
-void dgeqrf_(const int* m, const int* n, double* a, const int* lda, double* tau, double* work,
-             const int* lwork, int* info);
-}
 
 namespace covprop {
 
@@ -33,27 +30,15 @@ LowRankRiccatiResidual ResidualNorms(const SparseMatrix& A, const Matrix& B, con
   const Eigen::Index n = A.rows(), r = Z.cols(), m = B.cols(), c = 2 * r + m;
   Matrix U(n, c);
   lr::AdviseHugePages(U.data(), U.size());
-  U.leftCols(r).noalias() = A * Z;
-  if (E) U.middleCols(r, r).noalias() = *E * Z;
+  lr::SparseTimesDense(A, Z, U.leftCols(r));
+  if (E) lr::SparseTimesDense(*E, Z, U.middleCols(r, r));
   else U.middleCols(r, r) = Z;
   U.rightCols(m) = B;
-  Matrix T = Matrix::Zero(c, c);
+  Matrix T;
   LowRankRiccatiResidual out;
-  if (c > 0) {
-    const int mi = static_cast<int>(n), ci = static_cast<int>(c), lda = mi;
-    std::vector<double> tau(static_cast<size_t>(std::min(n, c)));
-    int info = 0, lwork = -1;
-    double query = 0.0;
-    dgeqrf_(&mi, &ci, U.data(), &lda, tau.data(), &query, &lwork, &info);
-    lwork = std::max(1, static_cast<int>(query));
-    std::vector<double> work(static_cast<size_t>(lwork));
-    dgeqrf_(&mi, &ci, U.data(), &lda, tau.data(), work.data(), &lwork, &info);
-    if (info != 0) {
-      out.residual = std::numeric_limits<double>::quiet_NaN();
-      return out;
-    }
-    const Eigen::Index rows = std::min(n, c);
-    T.topRows(rows) = U.topRows(rows).triangularView<Eigen::Upper>();
+  if (!lr::HouseholderTriangle(&U, &T)) {
+    out.residual = std::numeric_limits<double>::quiet_NaN();
+    return out;
   }
   const auto T1 = T.leftCols(r), T2 = T.middleCols(r, r), T3 = T.rightCols(m);
   const Matrix H = T2 * (Cr * Z).transpose();  // c x q: E P C_r^T in the basis Q

@@ -14,6 +14,7 @@
 #include "covprop/core/types.hpp"
 #include "covprop/solvers/internal/lr_chunked_factor.hpp"
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
+#include "covprop/solvers/internal/lr_sparse_product.hpp"  // SparseTimesDense
 #include "covprop/solvers/internal/number_text.hpp"
 #include "covprop/solvers/low_rank.hpp"
 #include "covprop/solvers/lyapunov.hpp"
