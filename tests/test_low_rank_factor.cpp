@@ -4,10 +4,11 @@
 // from CHOLMOD to LU when CHOLMOD refuses a matrix, and exactly or numerically singular
 // combinations reported as Status::kSingular (the rcond floor). Also the two dense kernels
 // of the low-rank solvers: the panelled sparse times dense product (bitwise equal to Eigen's)
-// and the Householder triangle of the exact residuals.
+// and the Householder triangle of the exact residuals; Wachspress's shifts.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <memory>
@@ -22,6 +23,7 @@
 #include "covprop/solvers/internal/lr_qr.hpp"
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
 #include "covprop/solvers/internal/lr_sparse_product.hpp"
+#include "covprop/solvers/internal/penzl_shifts.hpp"
 #include "test_support.hpp"
 
 namespace covprop {
@@ -348,6 +350,64 @@ TEST(LowRankQr, WideMatrixGivesTheUpperTrapezoid) {
   ASSERT_EQ(T.rows(), 9);
   EXPECT_TRUE(T.bottomRows(4).isZero(0.0));
   EXPECT_LE((T.transpose() * T - U0.transpose() * U0).norm(), 1e-13 * U0.squaredNorm());
+}
+
+// max over [a, b] (log grid) of prod_j |(t + p_j)/(t - p_j)|, the ADI damping of a real spectrum.
+double WorstDamping(const std::vector<double>& shifts, double a, double b) {
+  double worst = 0.0;
+  for (int i = 0; i <= 4000; ++i) {
+    const double t = a * std::pow(b / a, i / 4000.0);
+    double r = 1.0;
+    for (double p : shifts) r *= std::abs((t + p) / (t - p));
+    worst = std::max(worst, r);
+  }
+  return worst;
+}
+
+TEST(LowRankShifts, WachspressClosedFormsAndSymmetry) {
+  using internal::penzl::WachspressShifts;
+  const double a = 1.8e-5, b = 152.0;
+  // One shift: the geometric mean; the set is invariant under t -> a b / t. (The AGM route
+  // loses digits for a/b = 1e-7, where dn is small: 1e-10 relative, ample for shifts.)
+  const std::vector<double> one = WachspressShifts(a, b, 1);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_NEAR(one[0], -std::sqrt(a * b), 1e-9 * std::sqrt(a * b));
+  const std::vector<double> ten = WachspressShifts(a, b, 10);
+  ASSERT_EQ(ten.size(), 10u);
+  for (size_t j = 0; j < ten.size(); ++j) {
+    EXPECT_LT(ten[j], 0.0);
+    EXPECT_GE(-ten[j], a);
+    EXPECT_LE(-ten[j], b);
+    if (j > 0) EXPECT_GT(-ten[j], -ten[j - 1]);  // ascending in modulus
+    EXPECT_NEAR(ten[j] * ten[9 - j], a * b, 1e-9 * a * b) << j;
+  }
+  // A point spectrum: one shift on it; bad intervals give none.
+  const std::vector<double> point = WachspressShifts(3.0, 3.0, 4);
+  ASSERT_EQ(point.size(), 1u);
+  EXPECT_DOUBLE_EQ(point[0], -3.0);
+  EXPECT_TRUE(WachspressShifts(0.0, 1.0, 4).empty());
+  EXPECT_TRUE(WachspressShifts(2.0, 1.0, 4).empty());
+}
+
+TEST(LowRankShifts, WachspressIsTheMinMaxChoice) {
+  using internal::penzl::WachspressShifts;
+  const double a = 1e-3, b = 1e3;
+  const int J = 6;
+  const std::vector<double> w = WachspressShifts(a, b, J);
+  ASSERT_EQ(static_cast<int>(w.size()), J);
+  const double best = WorstDamping(w, a, b);
+  // Log-spaced shifts and perturbed Wachspress sets damp the worst point less.
+  std::vector<double> logs;
+  for (int j = 0; j < J; ++j) logs.push_back(-a * std::pow(b / a, j / (J - 1.0)));
+  EXPECT_LT(best, WorstDamping(logs, a, b));
+  for (int j = 0; j < J; ++j) {
+    std::vector<double> moved = w;
+    moved[j] *= 1.05;
+    EXPECT_LT(best, WorstDamping(moved, a, b)) << j;
+  }
+  // The known size of the optimum for b/a >> 1: about 2 exp(-pi^2 J / (2 ln(4 b / a))).
+  const double predicted = 2.0 * std::exp(-M_PI * M_PI * J / (2.0 * std::log(4.0 * b / a)));
+  EXPECT_NEAR(best, predicted, 0.01 * predicted);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 /// \file
 /// ADI shifts (docs/low-rank-adi.md): Penzl's heuristic (Arnoldi Ritz values of E^-1 A and
-/// A^-1 E, min-max selection) and the self-generating projection shifts, with the stability
+/// A^-1 E, min-max selection; Wachspress's shifts over the Ritz range for a symmetric pencil)
+/// and the self-generating projection shifts, with the stability
 /// check on the Ritz values. The Ritz values and the selection are shared with RADI
 /// (internal/penzl_shifts.hpp, low_rank_ritz.cpp).
 
@@ -98,6 +99,20 @@ Status AdiSolver::PenzlShifts(std::vector<Complex>* shifts) {
   if (ritz.empty())
     return Fail(Status::kNumericalFailure, "Arnoldi produced no Ritz values");
   if (CheckStable(ritz) != Status::kSuccess) return s_.status;
+  if (s_.symmetric) {
+    // A real spectrum: Wachspress's min-max shifts over the whole Ritz range [-b, -a]. The
+    // Arnoldi Ritz values cluster at the two ends, so Penzl's choice among them leaves the
+    // interior of the spectrum barely damped (rail 20209: 54 ADI steps and 378 columns with
+    // these 10 shifts, 59 and 413 with Penzl's).
+    double a = std::numeric_limits<double>::infinity(), b = 0.0;
+    for (const Complex& z : ritz) {
+      a = std::min(a, -z.real());
+      b = std::max(b, -z.real());
+    }
+    shifts->clear();
+    for (double p : penzl::WachspressShifts(a, b, opt_.num_shifts)) shifts->push_back(p);
+    if (!shifts->empty()) return Status::kSuccess;
+  }
   *shifts = PenzlSelect(Candidates(ritz, s_.symmetric), opt_.num_shifts);
   return Status::kSuccess;
 }

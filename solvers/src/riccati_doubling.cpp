@@ -180,6 +180,7 @@ MethodResult SolveDoubling(const RiccatiProblem& pr, const RiccatiOptions& optio
   if (!low_rank) SymmetricProductXYt(Matrix(F.L * F.D), F.L, &G);
   const Matrix I = Matrix::Identity(n, n);
   Matrix W, Y1, Y2, T, Hn;
+  double previous_relative = std::numeric_limits<double>::infinity();
   for (int k = 0; k < options.max_iterations; ++k) {
     if (CancellationRequested()) {
       result.status = Status::kCancelled;
@@ -234,6 +235,18 @@ MethodResult SolveDoubling(const RiccatiProblem& pr, const RiccatiOptions& optio
       *P = H;
       return result;
     }
+    // Quadratic phase: the error of the new H is about the square of this change (relative),
+    // so once the change is below sqrt(tolerance) and fell at least with power 1.5 (not a
+    // linearly converging, near-boundary case), the next step would only confirm
+    // convergence: stop now (saves one full step, about 15 n^3 flops; the refinement's Newton
+    // correction follows anyway). docs/riccati.md#doubling.
+    const double relative = change / hn;
+    if (k > 0 && relative <= std::sqrt(tolerance) &&
+        relative <= std::pow(previous_relative, 1.5)) {
+      *P = H;
+      return result;
+    }
+    previous_relative = relative;
   }
   if (result.status == Status::kSuccess) {
     result.status = Status::kNotConverged;

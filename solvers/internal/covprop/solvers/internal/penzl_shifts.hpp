@@ -52,4 +52,10 @@ double AdiRational(Complex t, const std::vector<Complex>& shifts);
 /// stands for its conjugate pair and counts twice). Empty for no candidates.
 std::vector<Complex> PenzlSelect(const std::vector<Complex>& candidates, int count);
 
+/// Wachspress's optimal `count` real shifts for a real spectrum in [-b, -a], 0 < a <= b
+/// (solvers/src/low_rank_wachspress.cpp): p_j = -b dn((2j - 1) K / (2 count), k) with
+/// k^2 = 1 - (a/b)^2, the min-max solution of max_{t in [a, b]} prod_j |(t + p_j)/(t - p_j)|.
+/// Ascending in modulus, duplicates (a = b) removed. docs/low-rank-adi.md, "Shifts".
+std::vector<double> WachspressShifts(double a, double b, int count);
+
 }  // namespace covprop::internal::penzl
