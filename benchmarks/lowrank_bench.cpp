@@ -5,7 +5,8 @@
 /// The Oberwolfach rail models (not in the repository; docs/references.md#data), looked for in
 /// ../shared/data/rail next to the repository or in $COVPROP_RAIL_DIR; each size is
 /// skipped when its files are absent. Two cases per size:
-///   LowRankRail/n       covprop defaults (10 Penzl shifts, simplicial CHOLMOD, cached
+///   LowRankRail/n       covprop defaults (10 shifts: Wachspress's over the Ritz range of the
+///                       symmetric rail pencil; simplicial CHOLMOD, cached
 ///                       factorizations, compression once at the end), exact residual off;
 ///   LowRankRailExact/n  the same plus the exact residual of the returned Z inside the timed
 ///                       solve (what `covprop lyap --factor` does and reports);
