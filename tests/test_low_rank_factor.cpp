@@ -4,7 +4,8 @@
 // from CHOLMOD to LU when CHOLMOD refuses a matrix, and exactly or numerically singular
 // combinations reported as Status::kSingular (the rcond floor). Also the two dense kernels
 // of the low-rank solvers: the panelled sparse times dense product (bitwise equal to Eigen's)
-// and the Householder triangle of the exact residuals; Wachspress's shifts.
+// and the Householder triangle of the exact residuals; Wachspress's shifts (and that the
+// solver uses them for a symmetric pencil).
 
 #include <gtest/gtest.h>
 
@@ -24,6 +25,7 @@
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
 #include "covprop/solvers/internal/lr_sparse_product.hpp"
 #include "covprop/solvers/internal/penzl_shifts.hpp"
+#include "covprop/solvers/low_rank.hpp"
 #include "test_support.hpp"
 
 namespace covprop {
@@ -408,6 +410,37 @@ TEST(LowRankShifts, WachspressIsTheMinMaxChoice) {
   // The known size of the optimum for b/a >> 1: about 2 exp(-pi^2 J / (2 ln(4 b / a))).
   const double predicted = 2.0 * std::exp(-M_PI * M_PI * J / (2.0 * std::log(4.0 * b / a)));
   EXPECT_NEAR(best, predicted, 0.01 * predicted);
+}
+
+TEST(LowRankShifts, SymmetricPencilsUseWachspressShiftsAndConverge) {
+  // A X E + E X A + B B^T = 0 with the symmetric 1-D diffusion pencil: the shifts the solver
+  // cycles are Wachspress's for its Ritz range, and the exact residual meets the tolerance.
+  const int N = 400;
+  const Sparse A = ConvectionDiffusion(N, 0.0), E = Mass(N, false);
+  Matrix B = Matrix::Zero(N, 2);
+  B(N / 3, 0) = 1.0;
+  B.col(1).setConstant(0.1);
+  Matrix Z;
+  const LowRankSummary s =
+      SolveLowRankLyapunov(EquationKind::kContinuous, A, B, &Z, LowRankOptions{}, &E);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  ASSERT_TRUE(s.symmetric);
+  double a = 1e300, b = 0.0;
+  for (const Complex& z : s.ritz_values) {
+    a = std::min(a, -z.real());
+    b = std::max(b, -z.real());
+  }
+  const std::vector<double> w = internal::penzl::WachspressShifts(a, b, 10);
+  ASSERT_EQ(w.size(), 10u);
+  ASSERT_GE(s.shifts.size(), w.size());
+  for (size_t j = 0; j < w.size(); ++j) {
+    EXPECT_EQ(s.shifts[j].real(), w[j]) << j;
+    EXPECT_EQ(s.shifts[j].imag(), 0.0) << j;
+  }
+  EXPECT_TRUE(s.exact_residual);
+  EXPECT_LE(s.rhs_relative_residual, 1e-10);
+  EXPECT_LE(LowRankResidualNorm(EquationKind::kContinuous, A, B, Z, &E),
+            1e-10 * (B.transpose() * B).norm());
 }
 
 }  // namespace

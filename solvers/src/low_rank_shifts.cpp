@@ -102,7 +102,7 @@ Status AdiSolver::PenzlShifts(std::vector<Complex>* shifts) {
   if (s_.symmetric) {
     // A real spectrum: Wachspress's min-max shifts over the whole Ritz range [-b, -a]. The
     // Arnoldi Ritz values cluster at the two ends, so Penzl's choice among them leaves the
-    // interior of the spectrum barely damped (rail 20209: 54 ADI steps and 378 columns with
+    // interior of the spectrum barely damped (rail 20209: 56 ADI steps and 392 columns with
     // these 10 shifts, 59 and 413 with Penzl's).
     double a = std::numeric_limits<double>::infinity(), b = 0.0;
     for (const Complex& z : ritz) {
