@@ -2,20 +2,30 @@
 // solve residuals of (alpha A + beta E) X = R for real and complex beta, with and without E,
 // the CHOLMOD path (symmetric definite, either sign) against the UMFPACK path, the fallback
 // from CHOLMOD to LU when CHOLMOD refuses a matrix, and exactly or numerically singular
-// combinations reported as Status::kSingular (the rcond floor).
+// combinations reported as Status::kSingular (the rcond floor). Also the two dense kernels
+// of the low-rank solvers: the panelled sparse times dense product (bitwise equal to Eigen's)
+// and the Householder triangle of the exact residuals; Wachspress's shifts (and that the
+// solver uses them for a symmetric pencil).
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <memory>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <Eigen/QR>
 #include <Eigen/SparseCore>
 
+#include "covprop/solvers/internal/lr_qr.hpp"
 #include "covprop/solvers/internal/lr_shifted_solver.hpp"
+#include "covprop/solvers/internal/lr_sparse_product.hpp"
+#include "covprop/solvers/internal/penzl_shifts.hpp"
+#include "covprop/solvers/low_rank.hpp"
 #include "test_support.hpp"
 
 namespace covprop {
@@ -273,6 +283,164 @@ TEST(LowRankFactor, ConditionFloorIsTheSingularityThreshold) {
     EXPECT_EQ(identity.Factor(0.0, -1.0, &f, &message), Status::kSuccess) << message;
     EXPECT_EQ(identity.Factor(0.0, -1.0, &f, &message, 1.5), Status::kSingular) << cholesky;
   }
+}
+
+// A random sparse n x n' matrix with about `per_col` entries per column (some duplicates
+// summed, some columns empty), and a CSC layout that Eigen's product and the kernel both read.
+Sparse RandomSparse(Eigen::Index rows, Eigen::Index cols, int per_col, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_int_distribution<Eigen::Index> row(0, rows - 1);
+  std::uniform_int_distribution<int> count(0, 2 * per_col);
+  std::normal_distribution<double> value;
+  Triplets t;
+  for (Eigen::Index j = 0; j < cols; ++j)
+    for (int k = count(gen); k > 0; --k) t.emplace_back(row(gen), j, value(gen));
+  Sparse M(rows, cols);
+  M.setFromTriplets(t.begin(), t.end());
+  M.makeCompressed();
+  return M;
+}
+
+TEST(LowRankProduct, BitwiseEqualToEigenForEveryPanelWidth) {
+  const Sparse S = RandomSparse(57, 43, 4, 7);
+  for (Eigen::Index k : {1, 2, 3, 5, 7, 8, 9, 15, 16, 17, 23}) {
+    Matrix X = Matrix::Random(43, k);
+    const Matrix expected = S * X;
+    Matrix Y(57, k);
+    internal::lr::SparseTimesDense(S, X, Y);
+    EXPECT_EQ((Y - expected).cwiseAbs().maxCoeff(), 0.0) << "k = " << k;
+  }
+}
+
+TEST(LowRankProduct, WritesIntoAColumnBlockAndHandlesUncompressedInput) {
+  Sparse S = RandomSparse(30, 30, 3, 11);
+  const Matrix X = Matrix::Random(30, 10);
+  Matrix U = Matrix::Constant(30, 14, 7.0);
+  internal::lr::SparseTimesDense(S, X, U.middleCols(2, 10));
+  EXPECT_EQ((U.middleCols(2, 10) - S * X).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_TRUE((U.leftCols(2).array() == 7.0).all());   // untouched around the block
+  EXPECT_TRUE((U.rightCols(2).array() == 7.0).all());
+  S.reserve(Eigen::VectorXi::Constant(30, 1));  // uncompressed now (Eigen's product is used)
+  S.coeffRef(29, 0) += 2.0;
+  ASSERT_FALSE(S.isCompressed());
+  Matrix Y(30, 10);
+  internal::lr::SparseTimesDense(S, X, Y);
+  EXPECT_LE((Y - Matrix(S * X)).cwiseAbs().maxCoeff(), 1e-14);
+}
+
+TEST(LowRankQr, TriangleReproducesAKnownFactor) {
+  // U = Q0 R0 with Q0 orthonormal and R0 upper triangular: T = D R0 with D = diag(+-1).
+  const Eigen::Index n = 200, c = 90;
+  const Matrix Q0 = Eigen::HouseholderQR<Matrix>(Matrix::Random(n, c)).householderQ() *
+                    Matrix::Identity(n, c);
+  Matrix R0 = Matrix(Matrix::Random(c, c).triangularView<Eigen::Upper>());
+  R0.diagonal() = R0.diagonal().cwiseAbs().array() + 1.0;
+  Matrix U = Q0 * R0, T;
+  ASSERT_TRUE(internal::lr::HouseholderTriangle(&U, &T));
+  ASSERT_EQ(T.rows(), c);
+  ASSERT_EQ(T.cols(), c);
+  EXPECT_TRUE(Matrix(T.triangularView<Eigen::StrictlyLower>()).isZero(0.0));
+  const Matrix D = T.diagonal().cwiseSign().asDiagonal();
+  EXPECT_LE((D * T - R0).norm(), 1e-13 * R0.norm());
+}
+
+TEST(LowRankQr, WideMatrixGivesTheUpperTrapezoid) {
+  // c > n: T is c x c with rows beyond n zero, and T^T T = U^T U.
+  const Matrix U0 = Matrix::Random(5, 9);
+  Matrix U = U0, T;
+  ASSERT_TRUE(internal::lr::HouseholderTriangle(&U, &T));
+  ASSERT_EQ(T.rows(), 9);
+  EXPECT_TRUE(T.bottomRows(4).isZero(0.0));
+  EXPECT_LE((T.transpose() * T - U0.transpose() * U0).norm(), 1e-13 * U0.squaredNorm());
+}
+
+// max over [a, b] (log grid) of prod_j |(t + p_j)/(t - p_j)|, the ADI damping of a real spectrum.
+double WorstDamping(const std::vector<double>& shifts, double a, double b) {
+  double worst = 0.0;
+  for (int i = 0; i <= 4000; ++i) {
+    const double t = a * std::pow(b / a, i / 4000.0);
+    double r = 1.0;
+    for (double p : shifts) r *= std::abs((t + p) / (t - p));
+    worst = std::max(worst, r);
+  }
+  return worst;
+}
+
+TEST(LowRankShifts, WachspressClosedFormsAndSymmetry) {
+  using internal::penzl::WachspressShifts;
+  const double a = 1.8e-5, b = 152.0;
+  // One shift: the geometric mean; the set is invariant under t -> a b / t. (The AGM route
+  // loses digits for a/b = 1e-7, where dn is small: 1e-10 relative, ample for shifts.)
+  const std::vector<double> one = WachspressShifts(a, b, 1);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_NEAR(one[0], -std::sqrt(a * b), 1e-9 * std::sqrt(a * b));
+  const std::vector<double> ten = WachspressShifts(a, b, 10);
+  ASSERT_EQ(ten.size(), 10u);
+  for (size_t j = 0; j < ten.size(); ++j) {
+    EXPECT_LT(ten[j], 0.0);
+    EXPECT_GE(-ten[j], a);
+    EXPECT_LE(-ten[j], b);
+    if (j > 0) EXPECT_GT(-ten[j], -ten[j - 1]);  // ascending in modulus
+    EXPECT_NEAR(ten[j] * ten[9 - j], a * b, 1e-9 * a * b) << j;
+  }
+  // A point spectrum: one shift on it; bad intervals give none.
+  const std::vector<double> point = WachspressShifts(3.0, 3.0, 4);
+  ASSERT_EQ(point.size(), 1u);
+  EXPECT_DOUBLE_EQ(point[0], -3.0);
+  EXPECT_TRUE(WachspressShifts(0.0, 1.0, 4).empty());
+  EXPECT_TRUE(WachspressShifts(2.0, 1.0, 4).empty());
+}
+
+TEST(LowRankShifts, WachspressIsTheMinMaxChoice) {
+  using internal::penzl::WachspressShifts;
+  const double a = 1e-3, b = 1e3;
+  const int J = 6;
+  const std::vector<double> w = WachspressShifts(a, b, J);
+  ASSERT_EQ(static_cast<int>(w.size()), J);
+  const double best = WorstDamping(w, a, b);
+  // Log-spaced shifts and perturbed Wachspress sets damp the worst point less.
+  std::vector<double> logs;
+  for (int j = 0; j < J; ++j) logs.push_back(-a * std::pow(b / a, j / (J - 1.0)));
+  EXPECT_LT(best, WorstDamping(logs, a, b));
+  for (int j = 0; j < J; ++j) {
+    std::vector<double> moved = w;
+    moved[j] *= 1.05;
+    EXPECT_LT(best, WorstDamping(moved, a, b)) << j;
+  }
+  // The known size of the optimum for b/a >> 1: about 2 exp(-pi^2 J / (2 ln(4 b / a))).
+  const double predicted = 2.0 * std::exp(-M_PI * M_PI * J / (2.0 * std::log(4.0 * b / a)));
+  EXPECT_NEAR(best, predicted, 0.01 * predicted);
+}
+
+TEST(LowRankShifts, SymmetricPencilsUseWachspressShiftsAndConverge) {
+  // A X E + E X A + B B^T = 0 with the symmetric 1-D diffusion pencil: the shifts the solver
+  // cycles are Wachspress's for its Ritz range, and the exact residual meets the tolerance.
+  const int N = 400;
+  const Sparse A = ConvectionDiffusion(N, 0.0), E = Mass(N, false);
+  Matrix B = Matrix::Zero(N, 2);
+  B(N / 3, 0) = 1.0;
+  B.col(1).setConstant(0.1);
+  Matrix Z;
+  const LowRankSummary s =
+      SolveLowRankLyapunov(EquationKind::kContinuous, A, B, &Z, LowRankOptions{}, &E);
+  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
+  ASSERT_TRUE(s.symmetric);
+  double a = 1e300, b = 0.0;
+  for (const Complex& z : s.ritz_values) {
+    a = std::min(a, -z.real());
+    b = std::max(b, -z.real());
+  }
+  const std::vector<double> w = internal::penzl::WachspressShifts(a, b, 10);
+  ASSERT_EQ(w.size(), 10u);
+  ASSERT_GE(s.shifts.size(), w.size());
+  for (size_t j = 0; j < w.size(); ++j) {
+    EXPECT_EQ(s.shifts[j].real(), w[j]) << j;
+    EXPECT_EQ(s.shifts[j].imag(), 0.0) << j;
+  }
+  EXPECT_TRUE(s.exact_residual);
+  EXPECT_LE(s.rhs_relative_residual, 1e-10);
+  EXPECT_LE(LowRankResidualNorm(EquationKind::kContinuous, A, B, Z, &E),
+            1e-10 * (B.transpose() * B).norm());
 }
 
 }  // namespace
