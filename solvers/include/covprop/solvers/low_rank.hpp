@@ -63,8 +63,8 @@ struct LowRankOptions {
   /// stands for the pair (p, conj p). Empty (default): shift_strategy decides.
   std::vector<std::complex<double>> shifts;
   /// Penzl: number of shifts chosen (a complex pair counts as two). 10: on the rail models
-  /// (n = 1357 ... 79841) 10 shifts need about as many ADI steps as 16 (49/51/59/79 against
-  /// 49/57/58/73) with 6 fewer factorizations and cached factors.
+  /// 10 shifts need about as many ADI steps as 16 with 6 fewer factorizations (the step
+  /// counts are in docs/low-rank-adi.md).
   int num_shifts = 10;
   /// Penzl: Arnoldi steps with E^-1 A (largest Ritz values) and with A^-1 E (smallest).
   int arnoldi_steps_plus = 40;
