@@ -60,6 +60,7 @@ class DenseView {
 
  private:
   friend DenseView ToView(const py::handle& object, const char* name);
+  friend Matrix ToMatrix(const py::handle& object, const char* name);
   py::object keep_;             // the array the map reads
   std::optional<Map> map_;
   std::optional<Matrix> copy_;  // a float64 array in a layout that cannot be mapped

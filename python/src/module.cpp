@@ -30,36 +30,6 @@ void RecordInput(const char* name, const void* data, int copies) {
   h.push_back({name, reinterpret_cast<std::uintptr_t>(data), copies});
 }
 
-Matrix ToMatrix(const py::handle& object, const char* name) {
-  py::array array;
-  int copies = 1;  // the copy into the library's Matrix
-  if (py::isinstance<py::array_t<double>>(object)) {
-    array = py::reinterpret_borrow<py::array>(object);
-  } else {
-    array = py::array_t<double, py::array::forcecast>::ensure(object);
-    if (!array) throw InputError(std::string(name) + " must be a numeric array");
-    ++copies;
-  }
-  if (array.ndim() > 2)
-    throw InputError(std::string(name) + " must be a matrix (it has " +
-                     std::to_string(array.ndim()) + " dimensions)");
-  const Eigen::Index rows = array.ndim() >= 1 ? array.shape(0) : 1;
-  const Eigen::Index cols = array.ndim() == 2 ? array.shape(1) : 1;
-  py::ssize_t s0 = array.ndim() >= 1 ? array.strides(0) : 8;
-  py::ssize_t s1 = array.ndim() == 2 ? array.strides(1) : 8 * rows;
-  if (s0 < 0 || s1 < 0 || s0 % 8 || s1 % 8) {  // reversed or unaligned views: make them plain
-    array = py::array_t<double, py::array::f_style | py::array::forcecast>::ensure(array);
-    ++copies;
-    s0 = 8;
-    s1 = 8 * rows;
-  }
-  RecordInput(name, array.data(), copies);
-  using Strided = Eigen::Map<const Matrix, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
-  const Strided view(static_cast<const double*>(array.data()), rows, cols,
-                     Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(s1 / 8, s0 / 8));
-  return Matrix(view);
-}
-
 std::optional<Matrix> ToOptionalMatrix(const py::handle& object, const char* name) {
   if (object.is_none()) return std::nullopt;
   return ToMatrix(object, name);
@@ -130,6 +100,13 @@ DenseView ToView(const py::handle& object, const char* name) {
   // The address the library reads (Ref would copy silently if it could not bind the map).
   RecordInput(name, view.ref().data(), copies);
   return view;
+}
+
+Matrix ToMatrix(const py::handle& object, const char* name) {
+  DenseView view = ToView(object, name);
+  if (view.copy_) return std::move(*view.copy_);  // the view's own copy becomes the Matrix
+  ++MutableInputHistory().back().copies;          // the copy into the library's Matrix
+  return Matrix(view.ref());
 }
 
 std::optional<DenseView> ToOptionalView(const py::handle& object, const char* name) {
