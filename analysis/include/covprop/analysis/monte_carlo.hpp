@@ -132,7 +132,7 @@ struct MonteCarloSummary {
   /// records' NEES lie outside their family-wise bounds (nees_family_lower/upper, level
   /// 1 - (1 - c)/nees_checked each), and `consistent` = none does. Under the hypothesis that the
   /// covariance is right, P(consistent = false) <= 1 - c whatever the correlation between the
-  /// records (docs/analysis.md#monte-carlo-validation-of-the-filter).
+  /// records (`docs/analysis.md#monte-carlo-validation-of-the-filter`).
   long long nees_family_outside = 0;
   bool consistent = true;
   double seconds = 0.0;              ///< simulation time
