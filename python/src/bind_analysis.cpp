@@ -1,12 +1,18 @@
 // Bindings of the models and analysis layers (docs/python.md): model files, the covariance
-// analysis, steady states, output spectra and Monte Carlo. The Pythonic wrappers are in
-// python/covprop/_analysis.py.
+// analysis, steady states, output spectra, Monte Carlo and the Allan variance. The Pythonic
+// wrappers are in python/covprop/_analysis.py and _allan.py.
 
+#include <cmath>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <sstream>
 
+#include "allan_source.hpp"
 #include "common.hpp"
+#include "covprop/analysis/allan_data.hpp"
+#include "covprop/analysis/allan_fit.hpp"
+#include "covprop/analysis/allan_theory.hpp"
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/analysis/filter_steady_state.hpp"
 #include "covprop/analysis/monte_carlo.hpp"
@@ -567,6 +573,217 @@ void BindMonteCarlo(py::module_& m) {
       py::arg("rank_tolerance"));
 }
 
+
+/// Runs `work` interruptibly; the Allan loops poll only the process-wide flag, so Ctrl-C sets
+/// it and it is cleared again afterwards.
+template <class R>
+R CallAllan(const std::function<R()>& work) {
+  bool requested = false;
+  try {
+    R r = CallInterruptible<R>(work, [&] {
+      requested = true;
+      RequestCancellation();
+    });
+    if (requested) ResetCancellation();
+    return r;
+  } catch (...) {
+    if (requested) ResetCancellation();
+    throw;
+  }
+}
+
+py::array_t<double> Array(const std::vector<double>& v) { return py::array_t<double>(v.size(), v.data()); }
+
+template <class T>
+py::array Rows(const std::vector<std::vector<T>>& v) {
+  const size_t n = v.empty() ? 0 : v[0].size();
+  py::array_t<T> out({v.size(), n});
+  auto w = out.template mutable_unchecked<2>();
+  for (size_t a = 0; a < v.size(); ++a)
+    for (size_t i = 0; i < n; ++i) w(static_cast<py::ssize_t>(a), static_cast<py::ssize_t>(i)) = v[a][i];
+  return out;
+}
+
+AllanTerm::Kind TermKind(const std::string& name) {
+  const auto kinds = ParseAllanModelKind(name);
+  if (kinds.size() != 1) throw InputError("allan term: one term name, got '" + name + "'");
+  return kinds[0];
+}
+
+void BindAllan(py::module_& m) {
+  py::class_<AllanTerm> term(m, "AllanTerm",
+                             "One term of an Allan model (covprop::AllanTerm), SI values.");
+  term.def(py::init([](const std::string& kind, std::vector<double> value) {
+             AllanTerm t{TermKind(kind), std::move(value), {}, {}, {}};
+             return t;
+           }),
+           py::arg("kind"), py::arg("value"))
+      .def_property_readonly("kind", [](const AllanTerm& t) { return std::string(ToString(t.kind)); },
+                             "white, gm, rrw, quant or ramp")
+      .def_readonly("value", &AllanTerm::value, "white/rrw [q]; gm [sigma, tau_c]; quant [Q]; ramp [R]")
+      .def_readonly("uncertainty", &AllanTerm::uncertainty, "standard uncertainties (linearized)")
+      .def_readonly("lower", &AllanTerm::lower, "profile-likelihood lower bounds")
+      .def_readonly("upper", &AllanTerm::upper, "profile-likelihood upper bounds (inf: none)")
+      .def("__repr__", [](const AllanTerm& t) {
+        std::ostringstream o;
+        o.precision(6);
+        o << "<AllanTerm " << ToString(t.kind);
+        for (size_t k = 0; k < t.value.size(); ++k) {
+          o << ' ' << t.value[k];
+          if (k < t.uncertainty.size()) o << " +- " << t.uncertainty[k];
+        }
+        o << '>';
+        return o.str();
+      });
+  m.def("allan_model_variance", &AllanModelVariance, py::arg("terms"), py::arg("tau"),
+        "The Allan variance of a sum of independent terms at tau (closed forms).");
+
+  using T = AllanTheorySummary;
+  py::class_<T> t(m, "AllanTheorySummary",
+                  "The theoretical Allan variance of a model output (`covprop allan MODEL`).");
+  DefEnumName(t, "status", &T::status, "success, not-applicable, cancelled");
+  COVPROP_RO(t, T, message, "one line: why not success");
+  COVPROP_RO(t, T, method, "van-loan");
+  COVPROP_RO(t, T, seconds, "computation time");
+  COVPROP_RO(t, T, warnings, "one line each");
+  t.def_property_readonly("tau", [](const T& x) { return Array(x.tau); }, "s");
+  t.def_property_readonly("avar", [](const T& x) { return Array(x.avar); },
+                          "unit^2 (NaN where not stationary)");
+  t.def_property_readonly("adev", [](const T& x) { return Array(x.adev()); }, "sqrt(avar)");
+  t.def_property_readonly(
+      "stationary",
+      [](const T& x) {
+        py::array_t<bool> out(static_cast<py::ssize_t>(x.avar.size()));
+        for (size_t i = 0; i < x.avar.size(); ++i) out.mutable_at(i) = !std::isnan(x.avar[i]);
+        return out;
+      },
+      "per tau: the Allan variance is stationary there (else avar is NaN)");
+  t.def_property_readonly("points", [](const T& x) { return x.tau.size(); }, "len(tau)");
+  DefBrief<T>(t, "AllanTheorySummary", [](const T& x) {
+    return GenericBrief(("allan theory, " + std::to_string(x.tau.size()) + " tau").c_str(),
+                        x.status, x.message, x.seconds);
+  });
+  m.def("log_tau_grid", &LogTauGrid, py::arg("tau_min"), py::arg("tau_max"), py::arg("points"),
+        "`points` log-spaced averaging times from tau_min to tau_max (both included).");
+  m.def(
+      "_allan_theory",
+      [](const Model& model, const std::string& output, const std::vector<double>& tau,
+         double tolerance, int num_threads) {
+        AllanTheoryOptions o;
+        o.tolerance = tolerance;
+        o.num_threads = num_threads;
+        return CallAllan<T>(
+            [&] { return TheoreticalAllanVariance(model.loaded.model, model.loaded.P0, output, tau, o); });
+      },
+      py::arg("model"), py::arg("output"), py::arg("tau"), py::arg("tolerance"),
+      py::arg("num_threads"));
+
+  using D = AllanDataSummary;
+  py::class_<D> d(m, "AllanDataSummary",
+                  "The overlapping Allan variance of recorded data (`covprop allan DATA`); "
+                  "arrays (axes x points).");
+  DefEnumName(d, "status", &D::status, "success or cancelled");
+  COVPROP_RO(d, D, message, "one line");
+  COVPROP_RO(d, D, method, "overlapping");
+  COVPROP_RO(d, D, seconds, "computation time");
+  COVPROP_RO(d, D, warnings, "one line each");
+  COVPROP_RO(d, D, samples, "N per axis");
+  COVPROP_RO(d, D, sample_period, "tau0 = 1 / rate, s");
+  COVPROP_RO(d, D, axis_names, "the axes' names");
+  d.def_property_readonly("axes", [](const D& x) { return x.axis_names; }, "axis_names, as in the JSON");
+  d.def_property_readonly("points", [](const D& x) { return x.tau.size(); }, "len(tau)");
+  d.def_property_readonly("m", [](const D& x) { return py::array(py::cast(x.m)); }, "averaging factors");
+  d.def_property_readonly("tau", [](const D& x) { return Array(x.tau); }, "m tau0, s");
+  d.def_property_readonly("avar", [](const D& x) { return Rows(x.avar); }, "unit^2");
+  d.def_property_readonly("lower", [](const D& x) { return Rows(x.lower); }, "chi-square lower bound of avar");
+  d.def_property_readonly("upper", [](const D& x) { return Rows(x.upper); }, "chi-square upper bound of avar");
+  d.def_property_readonly("edf", [](const D& x) { return Rows(x.edf); }, "equivalent degrees of freedom");
+  d.def_property_readonly("alpha", [](const D& x) { return Rows(x.alpha); }, "noise exponent used");
+  DefBrief<D>(d, "AllanDataSummary", [](const D& x) {
+    return GenericBrief(("allan data, " + std::to_string(x.samples) + " samples x " +
+                         std::to_string(x.axis_names.size()) + " axes, " +
+                         std::to_string(x.tau.size()) + " tau").c_str(),
+                        x.status, x.message, x.seconds);
+  });
+  auto data_options = [](double rate, const std::string& kind, const std::vector<double>& tau,
+                         int points_per_octave, double max_fraction, double confidence,
+                         int num_threads, const std::string& engine) {
+    AllanDataOptions o;
+    o.rate = rate;
+    o.kind = ParseName<AllanSampleKind>(kind, "kind", "rate, increment");
+    o.tau = tau;
+    o.points_per_octave = points_per_octave;
+    o.max_fraction = max_fraction;
+    o.confidence = confidence;
+    o.num_threads = num_threads;
+    o.engine = ParseName<AllanEngine>(engine, "engine", "streaming, phase-array");
+    return o;
+  };
+  m.def(
+      "_allan_data",
+      [data_options](py::handle data, const std::string& path, int raw_columns,
+                     std::vector<std::string> columns, std::vector<std::string> names, double rate, const std::string& kind,
+                     const std::vector<double>& tau, int points_per_octave, double max_fraction,
+                     double confidence, int num_threads, const std::string& engine) {
+        const AllanDataOptions o = data_options(rate, kind, tau, points_per_octave, max_fraction,
+                                                confidence, num_threads, engine);
+        std::unique_ptr<AllanDataSource> src;
+        if (!data.is_none()) {
+          std::vector<int> select;
+          for (const std::string& c : columns) select.push_back(std::stoi(c));
+          src = NumpyAllanData(data, std::move(select), std::move(names));
+        } else {
+          py::gil_scoped_release release;
+          src = raw_columns > 0 ? OpenAllanRawFloat32(path, raw_columns, columns)
+                                : OpenAllanCsv(path, columns);
+        }
+        D s = CallAllan<D>([&] { return OverlappingAllanVariance(*src, o); });
+        return s;
+      },
+      py::arg("data"), py::arg("path"), py::arg("raw_columns"), py::arg("columns"),
+      py::arg("names"), py::arg("rate"), py::arg("kind"), py::arg("tau"), py::arg("points_per_octave"),
+      py::arg("max_fraction"), py::arg("confidence"), py::arg("num_threads"), py::arg("engine"));
+
+  using F = AllanFitSummary;
+  py::class_<F> f(m, "AllanFitSummary", "A noise model fitted to an Allan curve (`--fit`).");
+  DefEnumName(f, "status", &F::status, "success, not-converged, numerical-failure");
+  COVPROP_RO(f, F, message, "one line");
+  COVPROP_RO(f, F, method, "weighted-log-least-squares");
+  COVPROP_RO(f, F, seconds, "computation time");
+  COVPROP_RO(f, F, warnings, "one line each");
+  COVPROP_RO(f, F, terms, "the fitted AllanTerm list");
+  COVPROP_RO(f, F, interval_z, "z of the terms' profile intervals");
+  COVPROP_RO(f, F, chi2, "sum of squared weighted residuals");
+  COVPROP_RO(f, F, dof, "points - parameters");
+  COVPROP_RO(f, F, reduced_chi2, "chi2 / dof");
+  COVPROP_RO(f, F, inside_fraction, "fraction of points whose band holds the model");
+  COVPROP_RO(f, F, iterations, "Levenberg-Marquardt iterations");
+  f.def_property_readonly("avar", [](const F& x) { return Array(x.avar); },
+                          "the fitted model at the data's tau");
+  DefBrief<F>(f, "AllanFitSummary", [](const F& x) {
+    std::ostringstream o;
+    o.precision(4);
+    o << "allan fit, " << x.terms.size() << " terms, reduced chi2 " << x.reduced_chi2;
+    return GenericBrief(o.str().c_str(), x.status, x.message, x.seconds);
+  });
+  m.def(
+      "_allan_fit",
+      [](const D& data, int axis, const std::string& kind, int max_iterations, bool scale_by_chi2,
+         bool correlated, double interval_z) {
+        AllanFitOptions o;
+        o.max_iterations = max_iterations;
+        o.scale_by_chi2 = scale_by_chi2;
+        o.correlated = correlated;
+        o.interval_z = interval_z;
+        py::gil_scoped_release release;
+        return FitAllanModel(data, axis, ParseAllanModelKind(kind), o);
+      },
+      py::arg("data"), py::arg("axis"), py::arg("kind"), py::arg("max_iterations"),
+      py::arg("scale_by_chi2"), py::arg("correlated"), py::arg("interval_z"));
+  m.def("_allan_fit_yaml", &FittedAllanModelYaml, py::arg("fit"), py::arg("name"),
+        py::arg("unit"));
+}
+
 }  // namespace
 
 void BindAnalysis(py::module_& m) {
@@ -575,6 +792,7 @@ void BindAnalysis(py::module_& m) {
   BindSteadyStates(m);
   BindSpectrum(m);
   BindMonteCarlo(m);
+  BindAllan(m);
 }
 
 }  // namespace covprop::python
