@@ -355,3 +355,121 @@ def merge_monte_carlo(model: Any, shards: Sequence[Any], duration: Optional[floa
                       dt: Optional[float] = ..., *, seed: int = ..., record_every: int = ...,
                       confidence: float = ..., rank_tolerance: float = ...,
                       check: bool = ...) -> MonteCarloResult: ...
+
+# Allan variance (python/covprop/_allan.py, docs/python.md#allan-variance)
+AllanKind = Literal["rate", "increment"]
+
+class AllanTerm:
+    def __init__(self, kind: str, value: Sequence[float]) -> None: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def value(self) -> list[float]: ...
+    @property
+    def uncertainty(self) -> list[float]: ...
+    @property
+    def lower(self) -> list[float]: ...
+    @property
+    def upper(self) -> list[float]: ...
+
+class AllanTheorySummary(_Summary):
+    method: str
+    seconds: float
+    points: int
+    tau: Array
+    avar: Array
+    adev: Array
+    stationary: npt.NDArray[np.bool_]
+
+class AllanDataSummary(_Summary):
+    method: str
+    seconds: float
+    samples: int
+    sample_period: float
+    axis_names: list[str]
+    axes: list[str]
+    points: int
+    m: npt.NDArray[np.int64]
+    tau: Array
+    avar: Array
+    lower: Array
+    upper: Array
+    edf: Array
+    alpha: npt.NDArray[np.int32]
+
+class AllanFitSummary(_Summary):
+    method: str
+    seconds: float
+    terms: list[AllanTerm]
+    interval_z: float
+    chi2: float
+    dof: int
+    reduced_chi2: float
+    inside_fraction: float
+    iterations: int
+    avar: Array
+
+class AllanDeviationResult:
+    summary: AllanDataSummary
+    tau: Array
+    m: npt.NDArray[np.int64]
+    avar: Array
+    adev: Array
+    lower: Array
+    upper: Array
+    adev_lower: Array
+    adev_upper: Array
+    edf: Array
+    alpha: npt.NDArray[np.int32]
+    axis_names: list[str]
+    axes: list[str]
+    samples: int
+    sample_period: float
+    seconds: float
+    points: int
+    status: str
+    message: str
+    warnings: list[str]
+    def index(self, axis: int | str) -> int: ...
+    def brief_report(self) -> str: ...
+
+class AllanFitResult:
+    summary: AllanFitSummary
+    terms: list[AllanTerm]
+    tau: Array
+    avar: Array
+    adev: Array
+    axis: str
+    chi2: float
+    dof: int
+    reduced_chi2: float
+    inside_fraction: float
+    interval_z: float
+    status: str
+    message: str
+    warnings: list[str]
+    model_yaml: str
+    @property
+    def parameters(self) -> dict[str, float]: ...
+    def intervals(self) -> dict[str, tuple[float, float]]: ...
+    def table(self) -> str: ...
+    def brief_report(self) -> str: ...
+
+def log_tau_grid(tau_min: float, tau_max: float, points: int) -> list[float]: ...
+def allan_model_variance(terms: Sequence[AllanTerm], tau: float) -> float: ...
+def allan_theory(model: Any, output: Optional[str] = ..., tau: Optional[ArrayLike] = ..., *,
+                 tau_min: float = ..., tau_max: float = ..., points: int = ...,
+                 tolerance: float = ..., num_threads: int = ...,
+                 check: bool = ...) -> AllanTheorySummary: ...
+def allan_deviation(data: Any, rate: float, *, kind: AllanKind = ...,
+                    tau: Optional[ArrayLike] = ..., points_per_octave: int = ...,
+                    max_fraction: float = ..., confidence: float = ...,
+                    columns: Optional[Sequence[int | str]] = ...,
+                    names: Optional[Sequence[str]] = ..., raw_columns: int = ...,
+                    engine: Literal["streaming", "phase-array"] = ..., num_threads: int = ...,
+                    check: bool = ...) -> AllanDeviationResult: ...
+def allan_fit(result_or_data: Any, kind: str = ..., *, axis: int | str = ...,
+              rate: Optional[float] = ..., max_iterations: int = ..., scale_by_chi2: bool = ...,
+              correlated: bool = ..., interval_z: float = ..., unit: str = ...,
+              name: Optional[str] = ..., check: bool = ...,
+              **deviation_options: Any) -> AllanFitResult: ...
