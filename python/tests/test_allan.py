@@ -1,10 +1,13 @@
 """The Allan variance from Python (docs/python.md#allan-variance): theory against closed forms,
 data against the CLI's CSV, a fit of simulated gyro data, bad input, the example script."""
 
+import _thread
 import os
 import pathlib
 import subprocess
 import sys
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -231,3 +234,24 @@ def test_example_script_runs(tmp_path):
                          capture_output=True, text=True, env=os.environ, timeout=60)
     assert out.returncode == 0, out.stderr
     assert png.stat().st_size > 10000 and "white.q" in out.stdout
+
+
+def test_ctrl_c_stops_the_theory_and_the_data():
+    # The Allan loops poll the process-wide flag: the binding sets it on Ctrl-C and clears it.
+    m = covprop.load_model(ROOT / "examples" / "models" / "gm_sensor_bank.yaml")
+    # 4e7 samples of a zero-stride view: read in place, no memory
+    y = np.broadcast_to(np.float32(1.0), (40_000_000, 1))
+    for call in (lambda: covprop.allan_theory(m, "bias_x.x", points=1_000_000, num_threads=1),
+                 lambda: covprop.allan_deviation(y, 100.0, points_per_octave=64,
+                                                 num_threads=1)):
+        timer = threading.Timer(0.3, _thread.interrupt_main)  # what Ctrl-C does
+        t0 = time.perf_counter()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            call()  # about 7 s (theory) / 14 s (data) uninterrupted on an idle core
+        elapsed = time.perf_counter() - t0
+        timer.join()
+        assert elapsed < 3.0
+    # The flag was cleared: the next runs complete.
+    assert covprop.allan_theory(m, "bias_x.x", points=10).status == "success"
+    assert covprop.allan_deviation(y[:1000], 100.0).status == "success"
