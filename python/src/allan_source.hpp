@@ -6,6 +6,7 @@
 // for any stream); any other dtype or a layout with negative or unaligned strides is
 // converted once to a C-ordered float64 array first.
 
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -82,8 +83,9 @@ inline std::unique_ptr<AllanDataSource> NumpyAllanData(const py::handle& object,
   const bool f64 = a.dtype().is(py::dtype::of<double>());
   const py::ssize_t item = f32 ? 4 : 8;
   auto plain = [&](int k) { return a.strides(k) >= 0 && a.strides(k) % item == 0; };
+  const bool aligned = reinterpret_cast<std::uintptr_t>(a.data()) % static_cast<std::uintptr_t>(item) == 0;
   int copies = 0;
-  if (!(f32 || f64) || !plain(0) || (a.ndim() == 2 && !plain(1))) {
+  if (!(f32 || f64) || !aligned || !plain(0) || (a.ndim() == 2 && !plain(1))) {
     a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
     if (!a) throw InputError("allan_deviation: data must be numeric");
     copies = 1;
