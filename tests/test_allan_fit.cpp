@@ -114,6 +114,54 @@ TEST(AllanFit, ATermTheDataDoNotHoldGetsAOneSidedBound) {
   EXPECT_NE(FittedAllanModelYaml(fit, "g", "rad/s").find("[0, "), std::string::npos);
 }
 
+// A tactical gyro whose rate random walk is weakly resolved in 3 h: ARW 0.12 deg/sqrt(h), a
+// 3 deg/h Gauss–Markov bias of 100 s, RRW 3 deg/h/sqrt(h) (docs/allan.md#fit, the weak-RRW study).
+std::vector<AllanTerm> WeakRrwTruth() {
+  return {{K::kWhite, {1.218e-9}, {}},
+          {K::kGaussMarkov, {1.454e-5, 100.0}, {}},
+          {K::kRateRandomWalk, {5.88e-14}, {}}};
+}
+
+void ExpectTruthInsideIntervals(const AllanFitSummary& fit, const std::vector<AllanTerm>& truth,
+                                const std::string& what) {
+  ASSERT_EQ(fit.terms.size(), truth.size()) << what;
+  for (size_t t = 0; t < truth.size(); ++t)
+    for (size_t k = 0; k < truth[t].value.size(); ++k) {
+      EXPECT_LE(fit.terms[t].lower.at(k), truth[t].value[k]) << what << " " << ToString(truth[t].kind) << k;
+      EXPECT_GE(fit.terms[t].upper.at(k), truth[t].value[k]) << what << " " << ToString(truth[t].kind) << k;
+    }
+}
+
+TEST(AllanFit, CorrelationTimeStaysInsideTheDataTauRange) {
+  // A navigation-grade gyro (ARW 0.003 deg/sqrt(h), a 0.01 deg/h Gauss–Markov bias of 300 s,
+  // RRW 0.03 deg/h/sqrt(h)), seed 19: the fit used to collapse the correlation time to 6e-4 s
+  // (below the first tau, 0.01 s, where the term is white noise) with sigma 100 times the
+  // truth, trading it against the white noise, whose truth fell outside its interval.
+  const std::vector<AllanTerm> truth = {{K::kWhite, {7.6e-13}, {}},
+                                        {K::kGaussMarkov, {4.85e-8, 300.0}, {}},
+                                        {K::kRateRandomWalk, {5.9e-18}, {}}};
+  const AllanDataSummary data = Simulated(19, truth);
+  const AllanFitSummary fit = FitAllanModel(data, 0, ParseAllanModelKind("gyro"));
+  ASSERT_EQ(fit.status, Status::kSuccess) << fit.message;
+  EXPECT_GE(fit.terms.at(1).value.at(1), data.tau.front() * (1 - 1e-12));
+  EXPECT_LE(fit.terms.at(1).value.at(1), data.tau.back() * (1 + 1e-12));
+  EXPECT_GE(fit.terms.at(1).lower.at(1), data.tau.front() * (1 - 1e-12));
+  EXPECT_LE(fit.terms.at(1).upper.at(1), data.tau.back() * (1 + 1e-12));
+  ExpectTruthInsideIntervals(fit, truth, "seed 19");
+}
+
+TEST(AllanFit, WeakRateRandomWalkKeepsAnHonestUpperBound) {
+  // Seed 4 of the weak-RRW study: the rate random walk is not resolved (fitted 0). Its profile
+  // used to end at 5 % of the truth: warm-started along the path, the minimizer collapsed the
+  // Gauss–Markov term and overstated the cost. The truth must lie inside the one-sided bound.
+  const std::vector<AllanTerm> truth = WeakRrwTruth();
+  const AllanDataSummary data = Simulated(4, truth);
+  const AllanFitSummary fit = FitAllanModel(data, 0, ParseAllanModelKind("gyro"));
+  ASSERT_EQ(fit.status, Status::kSuccess) << fit.message;
+  EXPECT_EQ(fit.terms.at(2).lower.at(0), 0.0);
+  ExpectTruthInsideIntervals(fit, truth, "seed 4");
+}
+
 // Exact relative covariance of overlapping estimates at factors ma, mb from N samples of white
 // noise: z^a_i = sum_p ca_p y_{i+p}, ca = (-1 x ma, +1 x ma); Cov(z^a_i, z^b_j) = c(i - j) with
 // c(d) = sum_p ca_p cb_{p+d}; Cov(mean z_a^2, mean z_b^2) = 2 / (Ma Mb) sum_{i,j} c(i - j)^2,

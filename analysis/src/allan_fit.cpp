@@ -132,7 +132,15 @@ struct Problem {
   // Generalized least squares: the inverse Cholesky factor of the residuals' covariance
   // (empty: independent points with weights w).
   Eigen::MatrixXd whiten;
+  // Box on the log-parameters (Gauss–Markov correlation times: the data's tau range; a time
+  // below the first tau looks like white noise, above the last like a rate random walk, so
+  // neither is identifiable; see docs/allan.md#fit). Empty: none.
+  std::vector<double> lo, hi;
 };
+
+double Clamp(const Problem& p, Eigen::Index j, double x) {
+  return p.lo.empty() ? x : std::clamp(x, p.lo[j], p.hi[j]);
+}
 
 // Terms from log-parameters u (layout: the kinds' parameters in order) with `fixed_zero`
 // linear parameters pinned at 0.
@@ -141,7 +149,7 @@ std::vector<AllanTerm> Unpack(const Problem& p, const Eigen::VectorXd& u,
   std::vector<AllanTerm> terms;
   Eigen::Index j = 0;
   for (size_t t = 0; t < p.kinds.size(); ++t) {
-    AllanTerm term{p.kinds[t], {}, {}};
+    AllanTerm term{p.kinds[t], {}, {}, {}, {}};
     for (int k = 0; k < ParameterCount(p.kinds[t]); ++k, ++j)
       term.value.push_back(zero[j] ? 0.0 : std::exp(u(j)));
     terms.push_back(term);
@@ -184,7 +192,7 @@ void StartingPoint(const Problem& p, Eigen::VectorXd* u, std::vector<bool>* zero
     // Basis: each term's variance with unit amplitude (sigma^2, q, Q^2, R^2 = 1).
     Eigen::MatrixXd D(n, nt);
     for (int t = 0, g = 0; t < nt; ++t) {
-      AllanTerm unit{p.kinds[t], {1.0}, {}};
+      AllanTerm unit{p.kinds[t], {1.0}, {}, {}, {}};
       if (p.kinds[t] == K::kGaussMarkov) unit.value = {1.0, tc[g++]};
       for (size_t i = 0; i < n; ++i) D(i, t) = p.w[i] * TermVariance(unit, p.tau[i]) / p.avar[i];
     }
@@ -248,25 +256,41 @@ LmResult Minimize(const Problem& p, const Eigen::VectorXd& u0, const std::vector
     if (!zero[j] && j != fixed) free.push_back(j);
   LmResult out;
   out.u = u0;
+  for (Eigen::Index j : free) out.u(j) = Clamp(p, j, out.u(j));
   Eigen::VectorXd r = Residuals(p, out.u, zero);
   out.cost = r.allFinite() ? r.squaredNorm() : std::numeric_limits<double>::infinity();
   double lambda = 1e-3;
   for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
     const Eigen::MatrixXd J = Jacobian(p, out.u, zero, free);
     const Eigen::MatrixXd JtJ = J.transpose() * J;
-    const Eigen::VectorXd g = J.transpose() * r;
+    Eigen::VectorXd g = J.transpose() * r;
+    // Projected steps: a parameter on its box's edge whose descent points out of the box is
+    // held there (else the clamped step never shrinks and the iteration never converges).
+    std::vector<bool> held(free.size(), false);
+    for (size_t k = 0; k < free.size() && !p.lo.empty(); ++k) {
+      const double x = out.u(free[k]);
+      held[k] = (x <= p.lo[free[k]] && g(k) > 0.0) || (x >= p.hi[free[k]] && g(k) < 0.0);
+      if (held[k]) g(k) = 0.0;
+    }
     bool improved = false;
     for (int tries = 0; tries < 30 && !improved; ++tries) {
       Eigen::MatrixXd A = JtJ;
       A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
+      for (size_t k = 0; k < free.size(); ++k)
+        if (held[k]) {
+          A.row(k).setZero();
+          A.col(k).setZero();
+          A(k, k) = 1.0;
+        }
       const Eigen::VectorXd step = A.ldlt().solve(-g);
       Eigen::VectorXd trial = out.u;
-      for (size_t k = 0; k < free.size(); ++k) trial(free[k]) += step(k);
+      for (size_t k = 0; k < free.size(); ++k)
+        trial(free[k]) = Clamp(p, free[k], trial(free[k]) + step(k));
       const Eigen::VectorXd rt = Residuals(p, trial, zero);
       const double ct = rt.allFinite() ? rt.squaredNorm() : std::numeric_limits<double>::infinity();
       if (ct < out.cost) {
         improved = true;
-        out.converged = out.cost - ct <= 1e-12 * out.cost || step.norm() < 1e-10;
+        out.converged = out.cost - ct <= 1e-12 * out.cost || (trial - out.u).norm() < 1e-10;
         out.u = trial;
         r = rt;
         out.cost = ct;
@@ -283,7 +307,7 @@ LmResult Minimize(const Problem& p, const Eigen::VectorXd& u0, const std::vector
 
 // ln of the amplitude (q, sigma, Q or R) at which `term` alone equals the data at some tau.
 double ReferenceLogAmplitude(const Problem& p, const AllanTerm& term) {
-  AllanTerm unit{term.kind, {1.0}, {}};
+  AllanTerm unit{term.kind, {1.0}, {}, {}, {}};
   if (term.kind == K::kGaussMarkov) unit.value = {1.0, term.value.at(1) > 0.0 ? term.value[1] : 1.0};
   double amp = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < p.tau.size(); ++i) amp = std::min(amp, p.avar[i] / TermVariance(unit, p.tau[i]));
@@ -302,18 +326,37 @@ void ProfileInterval(const Problem& p, const Eigen::VectorXd& u_hat, std::vector
   for (int k = 0; k < term_count; ++k) zero[term_first + k] = false;
   if (open_below) *lo = 0.0;
   constexpr double kSpan = 30.0;
+  // The profile's minimum over the other parameters at u(j) = x: warm-started along the path,
+  // and, where that lands above the level, also from the fit itself (a warm start far from the
+  // path's minimum could collapse a Gauss–Markov term and overstate the cost, which made the
+  // interval too narrow); the lower cost counts.
   auto cost = [&](double x, Eigen::VectorXd* warm) {
     Eigen::VectorXd u = *warm;
     u(j) = x;
-    const LmResult r = Minimize(p, u, zero, std::min(max_iterations, 40), j);
+    LmResult r = Minimize(p, u, zero, std::min(max_iterations, 40), j);
+    if (!(r.cost <= level)) {
+      u = u_hat;
+      u(j) = x;
+      LmResult cold = Minimize(p, u, zero, std::min(max_iterations, 40), j);
+      if (cold.cost < r.cost) r = cold;
+    }
     if (std::isfinite(r.cost)) *warm = r.u;
     return r.cost;
   };
+  // A bounded parameter (a correlation time) is profiled inside its box only: a side still
+  // below the level at the box's edge ends there.
+  const double box_lo = p.lo.empty() ? -std::numeric_limits<double>::infinity() : p.lo[j];
+  const double box_hi = p.lo.empty() ? std::numeric_limits<double>::infinity() : p.hi[j];
   for (int side = open_below ? 1 : -1; side <= 1; side += 2) {
     Eigen::VectorXd warm = u_hat;
     double inside = u_hat(j), d = std::isfinite(step) ? std::max(step, 0.05) : 0.5, outside = NAN;
-    while (std::abs(inside + side * d - u_hat(j)) <= kSpan) {
-      const double x = inside + side * d;
+    bool at_edge = false;
+    while (std::abs(inside + side * d - u_hat(j)) <= kSpan && !at_edge) {
+      double x = inside + side * d;
+      if (x <= box_lo || x >= box_hi) {
+        x = std::clamp(x, box_lo, box_hi);
+        at_edge = true;
+      }
       const double cx = cost(x, &warm);
       if (cx > level) {
         outside = x;
@@ -324,7 +367,8 @@ void ProfileInterval(const Problem& p, const Eigen::VectorXd& u_hat, std::vector
     }
     double bound;
     if (std::isnan(outside)) {
-      bound = side < 0 ? 0.0 : std::numeric_limits<double>::infinity();
+      bound = at_edge ? std::exp(inside)
+                      : (side < 0 ? 0.0 : std::numeric_limits<double>::infinity());
     } else {
       for (int it = 0; it < 10; ++it) {  // the bound to ~1 % of the last step
         const double mid = 0.5 * (inside + outside);
@@ -368,6 +412,15 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
     }
   int np = 0;
   for (K k : kinds) np += ParameterCount(k);
+  if (!p.tau.empty()) {
+    p.lo.assign(np, -std::numeric_limits<double>::infinity());
+    p.hi.assign(np, std::numeric_limits<double>::infinity());
+    for (size_t t = 0, j = 0; t < kinds.size(); j += ParameterCount(kinds[t]), ++t)
+      if (kinds[t] == K::kGaussMarkov) {
+        p.lo[j + 1] = std::log(p.tau.front());
+        p.hi[j + 1] = std::log(p.tau.back());
+      }
+  }
   if (static_cast<int>(p.tau.size()) < np + 1)
     throw InputError("Allan fit: " + std::to_string(p.tau.size()) + " usable points for " +
                      std::to_string(np) + " parameters (need at least one more point)");
@@ -387,7 +440,7 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
     Eigen::VectorXd v = u;
     for (size_t t = 0, j = 0; t < p.kinds.size(); j += ParameterCount(p.kinds[t]), ++t) {
       if (!zero[j]) continue;
-      AllanTerm unit{p.kinds[t], {1.0}, {}};
+      AllanTerm unit{p.kinds[t], {1.0}, {}, {}, {}};
       if (p.kinds[t] == K::kGaussMarkov) unit.value = {1.0, std::exp(u(j + 1))};
       double amp = std::numeric_limits<double>::infinity();
       for (size_t i = 0; i < p.tau.size(); ++i)
@@ -419,9 +472,19 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
     for (int pass = 0; pass < 2; ++pass) {
       Matrix S;
       try {
-        S = AllanEstimateCovariance(Unpack(p, u, zero), p.tau, data.sample_period, data.samples);
+        // Only the terms that are on: a term fitted 0 (sigma and tau_c 0) has no spectrum, and
+        // its 0/0 made the matrix NaN, the cost infinite and the fit a "success" with chi2 inf.
+        std::vector<AllanTerm> on;
+        for (const AllanTerm& t : Unpack(p, u, zero))
+          if (t.value[0] > 0.0) on.push_back(t);
+        S = AllanEstimateCovariance(on, p.tau, data.sample_period, data.samples);
       } catch (const InputError&) {
         out.warnings.push_back("no correlation model for these terms; points taken as independent");
+        break;
+      }
+      if (!S.allFinite()) {
+        out.warnings.push_back("correlation of the tau points not finite; ignored");
+        p.whiten.resize(0, 0);
         break;
       }
       const Eigen::VectorXd d = S.diagonal().cwiseSqrt();
@@ -459,6 +522,12 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
   Eigen::MatrixXd C = (J.transpose() * J).completeOrthogonalDecomposition().pseudoInverse();
   if (options.scale_by_chi2 && out.dof > 0) C *= std::max(1.0, out.reduced_chi2);
   out.terms = Unpack(p, u, zero);
+  for (size_t t = 0, j = 0; t < out.terms.size(); j += ParameterCount(p.kinds[t]), ++t)
+    if (p.kinds[t] == K::kGaussMarkov && !zero[j] &&
+        (u(j + 1) <= p.lo[j + 1] + 1e-9 || u(j + 1) >= p.hi[j + 1] - 1e-9))
+      out.warnings.push_back(
+          "Gauss–Markov correlation time at the edge of the data's tau range (not identifiable "
+          "beyond it: shorter looks like white noise, longer like a rate random walk)");
   for (size_t t = 0, j = 0; t < out.terms.size(); ++t) {
     bool unresolved = false;
     for (size_t k = 0; k < out.terms[t].value.size(); ++k, ++j) {
@@ -485,7 +554,13 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
     const int count = ParameterCount(out.terms[t].kind);
     for (int k = 0; k < count; ++k) {
       double lo = NAN, hi = NAN;
-      if (options.interval_z > 0.0) {
+      if (options.interval_z > 0.0 && out.terms[t].kind == K::kGaussMarkov && k == 1 &&
+          out.terms[t].lower.at(0) == 0.0) {
+        // The data allow the term to vanish, and with sigma -> 0 any correlation time fits as
+        // well: the interval is the whole identifiable range, the data's tau range.
+        lo = std::exp(p.lo[j + 1]);
+        hi = std::exp(p.hi[j + 1]);
+      } else if (options.interval_z > 0.0) {
         const auto it = std::find(free.begin(), free.end(), static_cast<Eigen::Index>(j + k));
         const double sd = it != free.end() && resolved[it - free.begin()]
                               ? std::sqrt(C(it - free.begin(), it - free.begin()))
@@ -493,6 +568,7 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
         // An amplitude fitted 0 or driven towards it: profiled from 1e-4 of the amplitude at
         // which the term alone would reach the data somewhere.
         Eigen::VectorXd start = u;
+        for (Eigen::Index i = 0; i < start.size(); ++i) start(i) = Clamp(p, i, start(i));
         const bool vanishing = k == 0 && (zero[j] || it == free.end() || !resolved[it - free.begin()]);
         if (vanishing)
           start(j) = ReferenceLogAmplitude(p, out.terms[t]) - 9.0;
@@ -512,7 +588,10 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
     if (v >= data.lower[axis][i] && v <= data.upper[axis][i]) ++inside;
   }
   out.inside_fraction = data.tau.empty() ? 0.0 : static_cast<double>(inside) / data.tau.size();
-  if (!converged) {
+  if (!std::isfinite(cost)) {
+    out.status = Status::kNumericalFailure;
+    out.message = "the fitted model's cost is not finite";
+  } else if (!converged) {
     out.status = Status::kNotConverged;
     out.message = "Levenberg–Marquardt did not converge in " + std::to_string(options.max_iterations) +
                   " iterations";

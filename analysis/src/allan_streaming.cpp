@@ -195,6 +195,7 @@ bool StreamingSecondDifferenceSums(const SampleView<float>& v, double scale,
   std::vector<long long> bad(p.na, -1);
   size_t ni = 0;
   for (size_t b0 = 0; b0 < p.blocks; b0 += kPassBlocks) {
+    if (CancellationRequested()) return false;
     const size_t b1 = std::min(p.blocks, b0 + kPassBlocks);
     tbb::parallel_for(b0, b1, [&](size_t b) {
       const size_t lo = b * kBlock, rows = std::min(kBlock, p.n - lo);
@@ -231,14 +232,20 @@ bool StreamingSecondDifferenceSums(const SampleView<float>& v, double scale,
   });
   for (size_t round = 0; round < kRounds; ++round) {
     if (CancellationRequested()) return false;
+    // Cancellation is also polled before every step (32768 terms), not only between rounds:
+    // a round is 1/16 of the run (~2 s at 10^8). A cancelled run's sums are discarded, so
+    // stopping a piece mid-round changes no bits of a completed one.
     tbb::parallel_for(size_t{0}, np, [&](size_t q) {
       StreamPiece& pc = pieces[q];
       const size_t span = pc.chunk_end - pc.chunk_begin;
       const size_t stop = pc.chunk_begin + span * (round + 1) / kRounds;
       StreamScratch& sc = scratch.local();
-      for (; pc.next < stop; pc.next = std::min(stop, pc.next + kStepChunks))
+      for (; pc.next < stop; pc.next = std::min(stop, pc.next + kStepChunks)) {
+        if (CancellationRequested()) return;
         StreamStep(p, v, off, scale, pc.next, std::min(stop, pc.next + kStepChunks), &pc, &sc);
+      }
     });
+    if (CancellationRequested()) return false;
     if (progress) progress(0.1 + 0.9 * static_cast<double>(round + 1) / kRounds);
   }
   std::vector<AllanExactSum> sums(p.na * p.nt);
