@@ -150,6 +150,23 @@ TEST(AllanFit, CorrelationTimeStaysInsideTheDataTauRange) {
   ExpectTruthInsideIntervals(fit, truth, "seed 19");
 }
 
+TEST(AllanFit, ATermFittedZeroLeavesTheWeightsFinite) {
+  // The navigation-grade gyro of the test above, seed 5: the start leaves the Gauss–Markov term
+  // out (sigma = tau_c = 0). Its 0/0 spectrum made the correlation matrix of the tau points NaN,
+  // and the fit reported success with chi2 = inf and no intervals. Now the term is left out of
+  // the matrix, chi2 is that of a good fit, and the rate random walk's truth is inside.
+  const std::vector<AllanTerm> truth = {{K::kWhite, {7.6e-13}, {}},
+                                        {K::kGaussMarkov, {4.85e-8, 300.0}, {}},
+                                        {K::kRateRandomWalk, {5.9e-18}, {}}};
+  const AllanDataSummary data = Simulated(5, truth);
+  const AllanFitSummary fit = FitAllanModel(data, 0, ParseAllanModelKind("gyro"));
+  ASSERT_EQ(fit.status, Status::kSuccess) << fit.message;
+  EXPECT_TRUE(std::isfinite(fit.chi2));
+  EXPECT_LT(fit.reduced_chi2, 3.0);
+  ExpectTruthInsideIntervals(fit, truth, "seed 5");
+  EXPECT_TRUE(std::isfinite(fit.terms.at(0).upper.at(0)));
+}
+
 TEST(AllanFit, WeakRateRandomWalkKeepsAnHonestUpperBound) {
   // Seed 4 of the weak-RRW study: the rate random walk is not resolved (fitted 0). Its profile
   // used to end at 5 % of the truth: warm-started along the path, the minimizer collapsed the

@@ -367,8 +367,12 @@ void ProfileInterval(const Problem& p, const Eigen::VectorXd& u_hat, std::vector
     }
     double bound;
     if (std::isnan(outside)) {
-      bound = at_edge ? std::exp(inside)
-                      : (side < 0 ? 0.0 : std::numeric_limits<double>::infinity());
+      // An amplitude's box has a floor only (where the term is invisible): reaching it open
+      // means the data allow the term to vanish.
+      const bool amplitude_floor = at_edge && side < 0 && !std::isfinite(box_hi);
+      bound = at_edge && !amplitude_floor
+                  ? std::exp(inside)
+                  : (side < 0 ? 0.0 : std::numeric_limits<double>::infinity());
     } else {
       for (int it = 0; it < 10; ++it) {  // the bound to ~1 % of the last step
         const double mid = 0.5 * (inside + outside);
@@ -420,6 +424,20 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
         p.lo[j + 1] = std::log(p.tau.front());
         p.hi[j + 1] = std::log(p.tau.back());
       }
+    // Amplitudes: a floor e^-15 (3e-7) below the amplitude at which the term alone would reach
+    // the data somewhere (for a Gauss–Markov term, at its most visible correlation time in the
+    // box). Below it a term is invisible (the resolution test reports it fitted 0), and a
+    // log-amplitude free to run to -400 had no gradient left: the profiles of the other
+    // parameters could no longer revive it, which made their intervals too narrow.
+    for (size_t t = 0, j = 0; t < kinds.size(); j += ParameterCount(kinds[t]), ++t) {
+      AllanTerm probe{kinds[t], {1.0, 1.0}, {}, {}, {}};
+      double floor = std::numeric_limits<double>::infinity();
+      for (double tc : p.tau) {
+        probe.value[1] = tc;
+        floor = std::min(floor, ReferenceLogAmplitude(p, probe) - 15.0);
+      }
+      p.lo[j] = floor;
+    }
   }
   if (static_cast<int>(p.tau.size()) < np + 1)
     throw InputError("Allan fit: " + std::to_string(p.tau.size()) + " usable points for " +
@@ -459,12 +477,6 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
   std::vector<Eigen::Index> free;
   for (Eigen::Index j = 0; j < np; ++j)
     if (!zero[j]) free.push_back(j);
-  // Derivatives of ln(model) itself (for the resolution test below), before whitening.
-  const Eigen::MatrixXd J_log = [&] {
-    Problem raw = p;
-    raw.w.assign(p.w.size(), 1.0);
-    return Jacobian(raw, u, zero, free);
-  }();
   // Neighbouring tau points are correlated (overlapping windows, shared spectrum): two passes
   // of generalized least squares with the correlation of the fitted model's estimates
   // (AllanEstimateCovariance) and the variances psi'(nu/2) above.
@@ -503,6 +515,14 @@ AllanFitSummary FitAllanModel(const AllanDataSummary& data, int axis,
       u = fit.u;
     }
   }
+  // Derivatives of ln(model) itself (for the resolution test below), after the weighted
+  // passes (a term they drive to its floor is then seen as not resolved).
+  const Eigen::MatrixXd J_log = [&] {
+    Problem raw = p;
+    raw.w.assign(p.w.size(), 1.0);
+    raw.whiten.resize(0, 0);
+    return Jacobian(raw, u, zero, free);
+  }();
   out.iterations = fit.iterations;
   const bool converged = fit.converged;
   const double cost = fit.cost;
