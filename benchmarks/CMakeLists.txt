@@ -16,6 +16,8 @@ add_executable(covprop-bench ${COVPROP_BENCH_SOURCES})
 target_link_libraries(covprop-bench PRIVATE
   covprop::covprop covprop_internal benchmark::benchmark ${SLICOT_LIBRARY} LAPACK::LAPACK BLAS::BLAS)
 target_compile_options(covprop-bench PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+# aided_bench.cpp times the two parts of the analysis layer's private update kernel.
+target_include_directories(covprop-bench PRIVATE ${PROJECT_SOURCE_DIR}/analysis/src)
 
 # CAREX/DAREX accuracy sweep (docs/riccati.md#carex-and-darex): a separate small executable,
 # run by scripts/bench --collections together with benchmarks/scipy_riccati.py.

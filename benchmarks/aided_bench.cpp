@@ -14,9 +14,8 @@
 /// triangle), whatever nnz(h); only the gain P h^T is n nnz(h).
 ///
 /// `aided_update_parts/n:N` times the two parts of one scalar update apart, on a dense SPD P
-/// (n = 69, 609, 2409) and a row h on 3 columns, with the same loops as
-/// analysis/src/covariance_analysis_update.cpp (the library's kernel is one function, so the
-/// parts are timed here on a copy of its two loops):
+/// (n = 69, 609, 2409) and a row h on 3 columns, through the library kernel's two parts
+/// (ScalarJosephUpdater::ComputeGain and ApplyRankOne, analysis/src/covariance_analysis_update.hpp):
 ///   gain_ns, gain_ns_per_n              u = P h^T, s = h u + r, k = u / s: n nnz(h), linear in n
 ///   rank_one_ns, rank_one_ns_per_n2     P <- P - k u^T - u k^T + s k k^T on the upper triangle,
 ///                                       mirrored: n^2 / 2 entries, Theta(n^2)
@@ -29,6 +28,7 @@
 #include <vector>
 
 #include "bench_support.hpp"
+#include "covariance_analysis_update.hpp"  // analysis/src: the update kernel's two parts
 #include "covprop/analysis/covariance_analysis.hpp"
 #include "covprop/models/model_file.hpp"
 
@@ -52,8 +52,9 @@ LoadedModel AidedModel(int n, long long steps) {
   L.G(0, 0) = 1.0;
   L.Qc = Matrix::Constant(1, 1, 1e-4);
   std::vector<std::string> nav, sensors;
-  for (int i = 0; i < 9; ++i) nav.push_back("e" + std::to_string(i));
-  for (int i = 0; i < ns; ++i) sensors.push_back("s" + std::to_string(i));
+  // std::string(1, c) + ...: GCC 12 warns (-Wrestrict, a false positive) on "e" + to_string.
+  for (int i = 0; i < 9; ++i) nav.push_back(std::string(1, 'e') + std::to_string(i));
+  for (int i = 0; i < ns; ++i) sensors.push_back(std::string(1, 's') + std::to_string(i));
   L.states.AddBlock("nav", nav);
   L.states.AddBlock("imu", sensors);
   L.noise_names = {"w"};
@@ -114,11 +115,10 @@ void RunAidedUpdateParts(benchmark::State& state) {
   const Eigen::Index n = state.range(0);
   const Matrix A = RandomScaled(static_cast<int>(n), 777 + static_cast<unsigned>(n));
   const Matrix P0 = A * A.transpose() / static_cast<double>(n) + Matrix::Identity(n, n);
-  const std::vector<Eigen::Index> cols = {0, 1, 2};
-  const std::vector<double> coef = {1.0, 1.0, 1.0};
+  const covprop::MeasurementRow h{{0, 1, 2}, {1.0, 1.0, 1.0}};
   const double r = 9.0;
+  covprop::analysis_internal::ScalarJosephUpdater updater;
   Matrix P = P0;
-  Vector u(n), k(n);
   double gain_s = 0, rank_one_s = 0;
   long long updates = 0;
   for (auto _ : state) {
@@ -126,20 +126,9 @@ void RunAidedUpdateParts(benchmark::State& state) {
     const double before = gain_s + rank_one_s;
     for (int rep = 0; rep < 8; ++rep) {
       const auto t0 = std::chrono::steady_clock::now();
-      u.setZero();
-      for (size_t t = 0; t < cols.size(); ++t) u.noalias() += coef[t] * P.col(cols[t]);
-      double s = r;
-      for (size_t t = 0; t < cols.size(); ++t) s += coef[t] * u(cols[t]);
-      k = u / s;
+      if (!updater.ComputeGain(P, h, r)) state.SkipWithError("innovation variance not positive");
       const auto t1 = std::chrono::steady_clock::now();
-      for (Eigen::Index j = 0; j < n; ++j) {
-        const double kj = k(j), uj = u(j), skj = s * kj;
-        for (Eigen::Index i = 0; i <= j; ++i) {
-          const double v = P(i, j) + (k(i) * skj - (k(i) * uj + u(i) * kj));
-          P(i, j) = v;
-          P(j, i) = v;
-        }
-      }
+      updater.ApplyRankOne(&P);
       const auto t2 = std::chrono::steady_clock::now();
       gain_s += std::chrono::duration<double>(t1 - t0).count();
       rank_one_s += std::chrono::duration<double>(t2 - t1).count();

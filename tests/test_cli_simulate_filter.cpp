@@ -34,6 +34,14 @@ std::string AidedYaml() {
 )";
 }
 
+// The analysis the ensembles are checked against: records every 0.5 s (Options' dt), no budget.
+CovarianceAnalysisSummary ReferenceAnalysis(const LoadedModel& m) {
+  CovarianceAnalysisOptions a;
+  a.record_interval = 0.5;
+  a.error_budget = false;
+  return AnalyzeCovariance(m, a);
+}
+
 MonteCarloOptions Options(long long runs, long long first_run = 0) {
   MonteCarloOptions o;
   o.dt = 0.5;
@@ -50,10 +58,7 @@ TEST(SimulateFilter, EnsembleOfEstimationErrorsMatchesTheAidedAnalysis) {
   const MonteCarloSummary r = SimulateFilter(m.model, m.P0, m.measurements, Options(4000));
   ASSERT_EQ(r.status, Status::kSuccess) << r.message;
   // The reference is the analysis covariance (after the updates of each recorded step).
-  CovarianceAnalysisOptions a;
-  a.record_interval = 0.5;
-  a.error_budget = false;
-  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, a);
+  const CovarianceAnalysisSummary s = ReferenceAnalysis(m);
   ASSERT_EQ(s.status, Status::kSuccess) << s.message;
   const Vector& last = r.records.back().propagated_variance;
   for (int i = 0; i < 2; ++i)
@@ -164,10 +169,7 @@ TEST(SimulateFilter, ExplicitTimesReferenceIsTheAnalysis) {
 )");
   const MonteCarloSummary r = SimulateFilter(m.model, m.P0, m.measurements, Options(50));
   ASSERT_EQ(r.status, Status::kSuccess) << r.message;
-  CovarianceAnalysisOptions a;
-  a.record_interval = 0.5;
-  a.error_budget = false;
-  const CovarianceAnalysisSummary s = AnalyzeCovariance(m, a);
+  const CovarianceAnalysisSummary s = ReferenceAnalysis(m);
   ASSERT_EQ(s.status, Status::kSuccess) << s.message;
   EXPECT_EQ(s.updates[0].updates, 4);
   EXPECT_EQ(s.updates[1].updates, 6);  // 2, 3, 4, 6, 8, 10

@@ -12,7 +12,12 @@
 namespace covprop::analysis_internal {
 
 bool ScalarJosephUpdater::Update(Matrix* P, const MeasurementRow& h, double r) {
-  Matrix& p = *P;
+  if (!ComputeGain(*P, h, r)) return false;
+  ApplyRankOne(P);
+  return true;
+}
+
+bool ScalarJosephUpdater::ComputeGain(const Matrix& p, const MeasurementRow& h, double r) {
   const Eigen::Index n = p.rows();
   u_.setZero(n);
   // u = P h^T: only the columns h touches (P is symmetric, so column j is row j).
@@ -23,6 +28,13 @@ bool ScalarJosephUpdater::Update(Matrix* P, const MeasurementRow& h, double r) {
   if (!(s > 0) || !std::isfinite(s)) return false;
   k_ = u_ / s;
   for (const Eigen::Index i : consider_) k_(i) = 0.0;  // Schmidt-Kalman: not estimated
+  return true;
+}
+
+void ScalarJosephUpdater::ApplyRankOne(Matrix* P) const {
+  Matrix& p = *P;
+  const Eigen::Index n = p.rows();
+  const double s = s_;
   // (I - k h) P (I - k h)^T + r k k^T = P - k u^T - u k^T + (h P h^T + r) k k^T, for any k;
   // the upper triangle, mirrored.
   for (Eigen::Index j = 0; j < n; ++j) {
@@ -33,7 +45,6 @@ bool ScalarJosephUpdater::Update(Matrix* P, const MeasurementRow& h, double r) {
       p(j, i) = v;
     }
   }
-  return true;
 }
 
 bool ConsiderJosephUpdate(Matrix* P, const Matrix& H, const Matrix& R,

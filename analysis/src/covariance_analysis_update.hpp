@@ -22,7 +22,14 @@ class ScalarJosephUpdater {
   /// The consider states (indices < n), whose gain entries are zero in every later update.
   void SetConsider(std::vector<Eigen::Index> consider) { consider_ = std::move(consider); }
   /// False (P unchanged) when s is not finite and > 0; true after the update.
+  /// = ComputeGain, then ApplyRankOne.
   bool Update(Matrix* P, const MeasurementRow& h, double r);
+  /// The gain part: u = P h^T (n nnz(h)), s = h u + r, k = u / s (consider entries zero).
+  /// False when s is not finite and > 0.
+  bool ComputeGain(const Matrix& P, const MeasurementRow& h, double r);
+  /// The covariance part with the last ComputeGain's u, s, k: P - k u^T - u k^T + s k k^T on
+  /// the upper triangle, mirrored (n^2 / 2 entries).
+  void ApplyRankOne(Matrix* P) const;
   /// s = h P h^T + r of the last call.
   double innovation_variance() const { return s_; }
   /// The gain k of the last successful call (consider entries zero), n entries.
