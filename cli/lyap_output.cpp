@@ -82,7 +82,7 @@ std::string LowRankJson(const LowRankSummary& s, const LyapArgs& args, const cha
       .Add("requested_method", args.method)
       .Add("shift_strategy", strategy);
   AddLowRankSolve(&json, s, ToString(s.status));
-  json.Add("output", args.factor_path);
+  json.Add("residual_by_identity", s.residual_by_identity).Add("output", args.factor_path);
   return json.Str();
 }
 

@@ -317,6 +317,7 @@ TEST(LowRank, ResidualFactorNormIsTheExactResidual) {
     LowRankOptions o;
     o.tolerance = 1e-3;  // the dense floor is ~4e-17 ||B B^T||: 1e-12 relative needs R >> 1e-5
     o.compress = false;  // the ADI measure is the residual of the uncompressed factor
+    o.residual_identity = false;  // the QR of [A Z, E Z, B], not W W^T itself
     Matrix Z;
     const LowRankSummary s = SolveLowRankLyapunov(EquationKind::kContinuous, c.A, c.B, &Z, o,
                                                   c.has_e ? &c.E : nullptr);
@@ -337,6 +338,76 @@ TEST(LowRank, ResidualFactorNormIsTheExactResidual) {
     // ||A|| ||X|| ||E|| about 1e5 ||B B^T|| on the rail) limits the comparison to ~1e-11.
     EXPECT_NEAR(adi, dense, 1e-10 * dense) << c.name;
   }
+}
+
+// The identity route of the exact residual (docs/low-rank-adi.md#exact-residual): for a
+// continuous equation iterated with real shifts, ||W W^T - (A D (E D)^T + E D (A D)^T)||_F
+// (D the dropped directions) must equal the QR route's residual of the same returned Z, and
+// both the dense n x n residual where that is accurate (a loose tolerance: R far above the
+// dense rounding floor); complex shifts and discrete equations keep the QR route.
+TEST(LowRank, IdentityResidualAgreesWithTheQrRouteAndTheDenseResidual) {
+  const Rail& r = Rail371();
+  const Matrix Ad(r.A), Ed(r.E), Q = r.B * r.B.transpose();
+  int compressed_identity_runs = 0;  // dropped directions D not empty
+  for (double tol : {1e-10, 1e-3}) {
+    for (bool compress : {true, false}) {
+      LowRankOptions id, qr;
+      id.tolerance = qr.tolerance = tol;
+      id.compress = qr.compress = compress;
+      qr.residual_identity = false;
+      Matrix Zi, Zq;
+      const LowRankSummary si =
+          SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zi, id, &r.E);
+      const LowRankSummary sq =
+          SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zq, qr, &r.E);
+      ASSERT_EQ(si.status, Status::kSuccess) << si.FullReport();
+      ASSERT_EQ(sq.status, Status::kSuccess) << sq.FullReport();
+      const std::string what = "tol " + std::to_string(tol) + (compress ? " compressed" : "");
+      EXPECT_FALSE(sq.residual_by_identity) << what;
+      EXPECT_TRUE(si.exact_residual && sq.exact_residual) << what;
+      EXPECT_EQ(Zi, Zq) << what;  // the route changes the report, not the factor
+      // The identity route when it takes fewer flops (LowRankOptions::residual_identity):
+      // here all but the compressed 1e-10 run (259 ADI columns, 132 kept).
+      const double m = 7, c = si.columns_before_compression, k = si.rank, d = c - k;
+      const bool cheaper = (m + 2 * d) * (m + 2 * d) + c * d < (2 * k + m) * (2 * k + m);
+      EXPECT_EQ(si.residual_by_identity, cheaper) << what << "\n" << si.FullReport();
+      if (!cheaper) continue;
+      if (compress) {
+        EXPECT_LT(si.rank, si.columns_before_compression) << what;
+        ++compressed_identity_runs;
+      }
+      EXPECT_NEAR(si.rhs_relative_residual, sq.rhs_relative_residual,
+                  1e-4 * sq.rhs_relative_residual) << what;
+      EXPECT_NEAR(si.relative_residual, sq.relative_residual, 1e-4 * sq.relative_residual)
+          << what;
+      EXPECT_NE(si.FullReport().find("by the ADI identity"), std::string::npos) << what;
+      if (tol == 1e-3) {
+        const double dense =
+            DenseResidualNorm(EquationKind::kContinuous, Ad, Q, Zi * Zi.transpose(), Ed) /
+            Q.norm();
+        EXPECT_GT(dense, 1e-9) << what;
+        EXPECT_NEAR(si.rhs_relative_residual, dense, 1e-8 * dense) << what;
+      }
+    }
+  }
+  EXPECT_GE(compressed_identity_runs, 1);
+  // Complex shift pairs (a non-symmetric pencil) and the discrete equation: the QR route.
+  const SparseMatrix C = ConvectionDiffusion(10, 60.0, 35.0);
+  const Matrix B = test::RandomNormal(C.rows(), 2, 7);
+  Matrix Z;
+  const LowRankSummary sc = SolveLowRankLyapunov(EquationKind::kContinuous, C, B, &Z, {});
+  ASSERT_EQ(sc.status, Status::kSuccess) << sc.FullReport();
+  ASSERT_TRUE(HasComplexShift(sc));
+  EXPECT_FALSE(sc.residual_by_identity);
+  EXPECT_TRUE(sc.exact_residual);
+  SparseMatrix I(64, 64);
+  I.setIdentity();
+  const SparseMatrix Ad2 = SparseMatrix(I + 0.9e-3 * ConvectionDiffusion(8, 0.0, 0.0));
+  const Matrix Bd = test::RandomNormal(64, 2, 9);
+  const LowRankSummary sd = SolveLowRankLyapunov(EquationKind::kDiscrete, Ad2, Bd, &Z, {});
+  ASSERT_EQ(sd.status, Status::kSuccess) << sd.FullReport();
+  EXPECT_FALSE(sd.residual_by_identity);
+  EXPECT_TRUE(sd.exact_residual);
 }
 
 // Z is kept in column chunks (126 columns for m = 7); a run much wider than one chunk must give

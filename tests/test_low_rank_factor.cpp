@@ -412,6 +412,31 @@ TEST(LowRankShifts, WachspressIsTheMinMaxChoice) {
   EXPECT_NEAR(best, predicted, 0.01 * predicted);
 }
 
+TEST(LowRankShifts, ArnoldiSettleStopsOnceTheLargestRitzValueIsConverged) {
+  // Symmetric operator diag(d) with known ends, d in [1, 1000] and a gap at the top: with
+  // `settle` the run stops early, its largest Ritz value close to the largest eigenvalue
+  // (Ritz values of a symmetric operator lie inside its spectrum, so from below); without it
+  // every step is taken.
+  const int n = 300;
+  Vector d(n);
+  for (int i = 0; i < n; ++i) d(i) = 1.0 + 899.0 * i / (n - 2.0);
+  d(n - 1) = 1000.0;
+  auto op = [&](const Vector& v) -> Vector { return d.cwiseProduct(v); };
+  const Vector start = Vector::Ones(n);
+  const auto full = internal::penzl::ArnoldiRitz(op, start, 40);
+  const auto early = internal::penzl::ArnoldiRitz(op, start, 40, 1e-3);
+  EXPECT_EQ(full.size(), 40u);
+  EXPECT_GE(early.size(), 6u);
+  EXPECT_LT(early.size(), full.size());
+  double top = 0.0;
+  for (const Complex& z : early) {
+    EXPECT_LE(std::abs(z.imag()), 1e-9 * 1000.0);
+    top = std::max(top, z.real());
+  }
+  EXPECT_LE(top, 1000.0 * (1.0 + 1e-12));
+  EXPECT_GE(top, 1000.0 * (1.0 - 1e-2));
+}
+
 TEST(LowRankShifts, SymmetricPencilsUseWachspressShiftsAndConverge) {
   // A X E + E X A + B B^T = 0 with the symmetric 1-D diffusion pencil: the shifts the solver
   // cycles are Wachspress's for its Ritz range, and the exact residual meets the tolerance.

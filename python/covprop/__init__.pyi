@@ -65,6 +65,7 @@ class LowRankSummary(_Summary):
     relative_residual: float
     rhs_relative_residual: float
     exact_residual: bool
+    residual_by_identity: bool
     ritz_values: list[complex]
     seconds_shifts: float
     seconds_iteration: float

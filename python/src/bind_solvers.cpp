@@ -189,6 +189,8 @@ void BindLowRank(py::module_& m) {
   COVPROP_RW(opt, LowRankOptions, compress, "column compression of Z");
   COVPROP_RW(opt, LowRankOptions, compression_fraction, "compression trigger");
   COVPROP_RW(opt, LowRankOptions, exact_residual, "compute the final residuals exactly");
+  COVPROP_RW(opt, LowRankOptions, residual_identity,
+             "exact residual by the ADI identity where cheaper (probe-checked)");
   COVPROP_RW(opt, LowRankOptions, allow_cholesky, "CHOLMOD for symmetric shifted systems");
   COVPROP_RW(opt, LowRankOptions, symmetry_tolerance, "symmetry test of A and E");
   COVPROP_RW(opt, LowRankOptions, cancel, "CancellationToken polled before each ADI step");
@@ -214,6 +216,7 @@ void BindLowRank(py::module_& m) {
   COVPROP_RO(s, LowRankSummary, relative_residual, "docs/conventions.md residual of Z Z^T");
   COVPROP_RO(s, LowRankSummary, rhs_relative_residual, "residual relative to ||B B^T||");
   COVPROP_RO(s, LowRankSummary, exact_residual, "the residuals were computed exactly");
+  COVPROP_RO(s, LowRankSummary, residual_by_identity, "... by the ADI identity, not the QR");
   COVPROP_RO(s, LowRankSummary, ritz_values, "Ritz values of the shift computation");
   COVPROP_RO(s, LowRankSummary, seconds_shifts, "time of the shifts");
   COVPROP_RO(s, LowRankSummary, seconds_iteration, "time of the iteration");

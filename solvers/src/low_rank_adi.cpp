@@ -97,8 +97,10 @@ Status AdiSolver::Run(Matrix* Zout) {
   }
   const double est = s_.residual_history.back();
   double pnorm = 0.0, pnorm_out = 0.0;
-  Compress(est, &Z, &gram, Zout, &pnorm, &pnorm_out);
-  ReportResidual(*Zout, est, pnorm, pnorm_out);
+  Matrix dropped;
+  bool identity = false;
+  Compress(est, &Z, &gram, Zout, &pnorm, &pnorm_out, &dropped, &identity);
+  ReportResidual(*Zout, est, pnorm, pnorm_out, identity ? &dropped : nullptr);
   s_.seconds = Since(t_start);
   return Status::kSuccess;
 }
@@ -130,6 +132,7 @@ Status AdiSolver::Iterate(std::vector<Complex> shifts, ChunkedFactor* Z, Gram* g
     Complex q;
     if (FactorForNextShift(&loop, &local, &f, &q) != Status::kSuccess) return s_.status;
     s_.shifts.push_back(q);
+    if (q.imag() != 0.0) real_steps_only_ = false;
     if (q.imag() == 0.0)
       RealShiftStep(*f, q.real(), &loop, Z);
     else
@@ -144,6 +147,7 @@ Status AdiSolver::Iterate(std::vector<Complex> shifts, ChunkedFactor* Z, Gram* g
     s_.residual_history.push_back(measure);
     if (measure <= opt_.tolerance) {
       *converged = true;
+      w_final_ = std::move(loop.W);
       break;
     }
     if (wnorm > 1e8 * loop.w0)

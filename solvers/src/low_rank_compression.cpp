@@ -93,30 +93,50 @@ Eigen::Index AdiSolver::DirectionsToDrop(const Vector& l, double est, double pno
   return drop;
 }
 
+bool AdiSolver::IdentityRoute(Eigen::Index c, Eigen::Index keep) const {
+  if (!opt_.exact_residual || !opt_.residual_identity || kind_ != EquationKind::kContinuous ||
+      !real_steps_only_ ||
+      w_final_.cols() != B0_.cols())
+    return false;
+  // Flops: QR of [W, A Z_d, E Z_d] plus Z V_d, against the QR of [A Z, E Z, B] (the sparse
+  // products and the probes are lower order).
+  const double m = static_cast<double>(B0_.cols()), d = static_cast<double>(c - keep),
+               r = static_cast<double>(keep), cc = static_cast<double>(c);
+  return (m + 2 * d) * (m + 2 * d) + cc * d < (2 * r + m) * (2 * r + m);
+}
+
 void AdiSolver::Compress(double est, ChunkedFactor* Zp, Gram* gramp, Matrix* Zout,
-                         double* pnorm_adi, double* pnorm_result) {
+                         double* pnorm_adi, double* pnorm_result, Matrix* dropped,
+                         bool* identity) {
   ChunkedFactor& Z = *Zp;
   Gram& gram = *gramp;
   const auto t0 = Clock::now();
   gram.Update(Z);
   const double pnorm = gram.FrobeniusNorm();
   double pnorm_out = pnorm;  // ||Z^T Z||_F of what is returned
+  *identity = false;
   if (opt_.compress && Z.cols > 0) {
     Vector l;
     Matrix V;
     if (SymmetricEigen(gram.G, &l, &V)) {
       // l ascending, V orthonormal eigenvectors
-      const Eigen::Index keep = l.size() - DirectionsToDrop(l, est, pnorm);
+      const Eigen::Index drop = DirectionsToDrop(l, est, pnorm), keep = l.size() - drop;
       Matrix Vr = V.rightCols(keep).rowwise().reverse();
       Z.Times(Vr, Zout);
       // ||X||_F of the result without another n r^2 product: Zout^T Zout = diag(kept l).
       pnorm_out = l.tail(keep).cwiseMax(0.0).norm();
+      *identity = IdentityRoute(Z.cols, keep);
+      if (*identity) Z.Times(V.leftCols(drop), dropped);
     } else {
       s_.warnings.push_back("compression skipped: eigen-decomposition of Z^T Z failed");
       *Zout = Z.Assemble();
     }
   } else {
     *Zout = Z.Assemble();
+  }
+  if (Zout->cols() == Z.cols && !*identity && IdentityRoute(Z.cols, Z.cols)) {
+    *identity = true;  // nothing dropped: R(Z Z^T) = W W^T
+    dropped->resize(Z.n, 0);
   }
   Z.Release();
   gram.G.resize(0, 0);

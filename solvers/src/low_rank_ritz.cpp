@@ -16,7 +16,7 @@
 namespace covprop::internal::penzl {
 
 std::vector<Complex> ArnoldiRitz(const std::function<Vector(const Vector&)>& op,
-                                 const Vector& start, int steps) {
+                                 const Vector& start, int steps, double settle) {
   const Eigen::Index n = start.size();
   steps = static_cast<int>(std::min<Eigen::Index>(steps, n));
   std::vector<Complex> ritz;
@@ -25,6 +25,8 @@ std::vector<Complex> ArnoldiRitz(const std::function<Vector(const Vector&)>& op,
   Matrix H = Matrix::Zero(steps + 1, steps);
   V.col(0) = start / start.norm();
   int k = 0;
+  double last_top = std::numeric_limits<double>::quiet_NaN();
+  int settled_steps = 0;
   for (; k < steps; ++k) {
     Vector w = op(V.col(k));
     if (!w.allFinite()) break;
@@ -41,6 +43,20 @@ std::vector<Complex> ArnoldiRitz(const std::function<Vector(const Vector&)>& op,
       break;  // invariant subspace found: the Ritz values are eigenvalues
     }
     V.col(k + 1) = w / beta;
+    if (settle > 0.0 && k + 1 >= 6) {
+      // The largest |Ritz value| of the (k+1)-step Hessenberg matrix (a k x k eigenproblem,
+      // negligible beside an operator application).
+      Eigen::EigenSolver<Matrix> es(H.topLeftCorner(k + 1, k + 1), false);
+      const double top = es.info() == Eigen::Success ? es.eigenvalues().cwiseAbs().maxCoeff()
+                                                     : std::numeric_limits<double>::quiet_NaN();
+      const bool still = std::abs(top - last_top) <= settle * top;
+      settled_steps = still ? settled_steps + 1 : 0;
+      last_top = top;
+      if (settled_steps >= 2) {
+        ++k;
+        break;
+      }
+    }
   }
   if (k == 0) return ritz;
   Eigen::EigenSolver<Matrix> es(H.topLeftCorner(k, k), false);

@@ -23,6 +23,10 @@ using penzl::ProjectedRitz;
 
 namespace {
 
+// Relative change of the largest |Ritz value| per Arnoldi step below which a run on a
+// symmetric pencil stops (two steps in a row; docs/low-rank-adi.md#shifts).
+constexpr double kArnoldiSettle = 1e-3;
+
 /// Normalizes Ritz values into shift candidates: tiny imaginary parts dropped (all of them for a
 /// symmetric pencil), one of each conjugate pair kept (Im > 0), duplicates removed.
 std::vector<Complex> Candidates(const std::vector<Complex>& ritz, bool symmetric) {
@@ -90,8 +94,11 @@ Status AdiSolver::PenzlShifts(std::vector<Complex>* shifts) {
     fa->Solve(w, &x);
     return x.col(0);
   };
-  std::vector<Complex> ritz = ArnoldiRitz(op_plus, start, opt_.arnoldi_steps_plus);
-  for (const Complex& z : ArnoldiRitz(op_minus, start, opt_.arnoldi_steps_minus))
+  // A symmetric pencil gets Wachspress's shifts, which need only the two ends of the Ritz
+  // range: each run stops once its largest |Ritz value| has settled (kArnoldiSettle).
+  const double settle = s_.symmetric ? kArnoldiSettle : 0.0;
+  std::vector<Complex> ritz = ArnoldiRitz(op_plus, start, opt_.arnoldi_steps_plus, settle);
+  for (const Complex& z : ArnoldiRitz(op_minus, start, opt_.arnoldi_steps_minus, settle))
     if (z != 0.0) ritz.push_back(1.0 / z);
   for (Complex& z : ritz)
     if (s_.symmetric) z = {z.real(), 0.0};

@@ -43,7 +43,10 @@ std::string LowRankSummary::FullReport() const {
   s << "  columns before compression " << columns_before_compression << ", rank " << rank
     << ", numeric factorizations " << factorizations << "\n";
   s << "  residual: contract " << Num(relative_residual) << ", ||R||/||B'B|| "
-    << Num(rhs_relative_residual) << (exact_residual ? " (exact)" : " (ADI estimate)") << "\n";
+    << Num(rhs_relative_residual)
+    << (!exact_residual ? " (ADI estimate)"
+                        : residual_by_identity ? " (exact, by the ADI identity)" : " (exact)")
+    << "\n";
   internal::AppendLowRankDetails(&s, *this, [](const auto& v) { return Num(v); });
   return s.str();
 }

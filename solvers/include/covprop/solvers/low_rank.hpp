@@ -85,6 +85,13 @@ struct LowRankOptions {
   /// Compute the exact residual ||A Z Z^T E^T + E Z Z^T A^T + B B^T||_F at the end (QR of
   /// [A Z, E Z, B]: O(n r^2)); otherwise the summary reports the ADI estimate ||W^T W||_F.
   bool exact_residual = true;
+  /// With exact_residual, for a continuous equation iterated with real shifts only (symmetric
+  /// pencils): evaluate it by the ADI identity R(Z Z^T) = W W^T - (A D (E D)^T + E D (A D)^T)
+  /// (W the last ADI residual factor, D the directions compression dropped; QR of the
+  /// narrower [W, A D, E D]) when that takes fewer flops, and keep it only when 16 Gaussian
+  /// probes of the returned Z confirm it to 5 % of max(residual, tolerance level) (else the
+  /// QR of [A Z, E Z, B]). False: always the QR. docs/low-rank-adi.md#exact-residual.
+  bool residual_identity = true;
   /// Use CHOLMOD when A and E are symmetric and the shifted matrix is definite; else UMFPACK.
   bool allow_cholesky = true;
   /// Two-sided symmetry test: ||M - M^T||_max <= symmetry_tolerance * ||M||_max.
@@ -122,6 +129,10 @@ struct LowRankSummary {
   /// ||R||_F / ||B^T B||_F of the returned Z (same source as relative_residual).
   double rhs_relative_residual = 0.0;
   bool exact_residual = false;  ///< the two residuals above were computed exactly
+  /// ... by the ADI identity R(Z Z^T) = W W^T - (A D (E D)^T + E D (A D)^T) (D the dropped
+  /// directions; Gaussian probes of the returned Z confirmed it to 2 %) rather than the QR of
+  /// [A Z, E Z, B] (docs/low-rank-adi.md#exact-residual).
+  bool residual_by_identity = false;
   /// Ritz values found by the shift computation (for failure messages).
   std::vector<std::complex<double>> ritz_values;
   /// Timings (seconds): shift computation, ADI loop (factorizations and solves included),

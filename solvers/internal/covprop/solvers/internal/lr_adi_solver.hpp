@@ -112,14 +112,27 @@ class AdiSolver {
   // ---- compression (low_rank_compression.cpp) ----
   // Z (released afterwards) into *Zout, compressed when asked; *pnorm = ||Z^T Z||_F of the
   // ADI factor, *pnorm_out that of the result.
+  // When the exact residual takes the identity route (IdentityRoute; *identity), also
+  // *dropped = Z V_d, the dropped directions: Z Z^T = Zout Zout^T + dropped dropped^T.
   void Compress(double est, ChunkedFactor* Z, Gram* gram, Matrix* Zout, double* pnorm_adi,
-                double* pnorm_result);
+                double* pnorm_result, Matrix* dropped, bool* identity);
+  // Whether the exact residual goes the identity route (docs/low-rank-adi.md#exact-residual):
+  // a continuous equation iterated with real shifts only, and fewer flops than the QR of
+  // [A Z, E Z, B] for `c` ADI columns of which `keep` are kept.
+  bool IdentityRoute(Eigen::Index c, Eigen::Index keep) const;
   // How many of the smallest eigen-directions (l ascending) may be dropped: the bound on the
   // change of the stopping measure stays within the compression budget.
   Eigen::Index DirectionsToDrop(const Vector& l, double est, double pnorm) const;
 
   // ---- the residual of the result (low_rank_residual.cpp) ----
-  void ReportResidual(const Matrix& Z, double est, double pnorm, double pnorm_out);
+  // With `dropped` (non-null), the identity route, which falls back to the QR when its probe
+  // check fails.
+  void ReportResidual(const Matrix& Z, double est, double pnorm, double pnorm_out,
+                      const Matrix* dropped);
+  // ||W W^T - (A D (E D)^T + E D (A D)^T)||_F for D = dropped (the residual of Z Z^T by the ADI
+  // identity), and in *discrepancy a probabilistic bound on its distance from the directly
+  // evaluated residual of Z Z^T (Gaussian probes).
+  double IdentityResidualNorm(const Matrix& Z, const Matrix& dropped, double* discrepancy) const;
 
   EquationKind kind_;
   const SparseMatrix& A0_;
@@ -133,6 +146,10 @@ class AdiSolver {
   bool has_e_ = false;  // E_ is meaningful (generalized, or discrete after Cayley)
   Matrix B_;
   std::unique_ptr<LrShiftedSystem> sys_;
+  // The last ADI residual factor W (R(Z Z^T) = W W^T for the uncompressed Z, in exact
+  // arithmetic) and whether every step used a real shift (the identity's premise).
+  Matrix w_final_;
+  bool real_steps_only_ = true;
   double na_ = 0, ne_ = 1, nq_ = 0;
 };
 

@@ -21,9 +21,12 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 
 /// Arnoldi with two passes of classical Gram-Schmidt from `start`, at most `steps` steps (and
 /// n); the eigenvalues of the Hessenberg matrix. Stops early at an invariant subspace or a
-/// non-finite operator value; empty when no step was made or the eigensolver failed.
+/// non-finite operator value; empty when no step was made or the eigensolver failed. With
+/// `settle` > 0 it also stops once the largest |Ritz value| has changed by at most `settle`
+/// (relative) in each of the last two steps (from step 6 on): all that Wachspress's shifts
+/// need of a real spectrum is its two ends (docs/low-rank-adi.md#shifts).
 std::vector<Complex> ArnoldiRitz(const std::function<Vector(const Vector&)>& op,
-                                 const Vector& start, int steps);
+                                 const Vector& start, int steps, double settle = 0.0);
 
 /// Ritz values of the pencil (A, E) (E = I when nullptr) on the span of the columns of Y
 /// (orthonormalized by a rank-revealing QR).
