@@ -376,13 +376,17 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
       return;
     }
     if (!stabilizing) {
-      summary->status = Status::kNoUniqueSolution;
-      summary->message = have_closed_loop ? "the solution found is not stabilizing (closed loop " +
-                                          std::string(pr.continuous ? "max Re " : "max |l| ") +
-                                          Num(pr.continuous ? summary->spectral_abscissa
-                                                            : summary->spectral_radius, 6) +
-                                          ")"
-                                    : "the closed loop could not be checked";
+      // No mode rules a stabilizing solution out, so one may well exist: the method missed it
+      // (rounding), which is a numerical failure, not a property of the equation.
+      summary->status = Status::kNumericalFailure;
+      summary->message =
+          have_closed_loop
+              ? "no stabilizing solution found: the computed P's closed loop is not stable (" +
+                    std::string(pr.continuous ? "max Re " : "max |l| ") +
+                    Num(pr.continuous ? summary->spectral_abscissa : summary->spectral_radius,
+                        6) +
+                    "), and no mode rules a stabilizing solution out"
+              : "the closed loop could not be checked";
       return;
     }
     summary->warnings.push_back("the closed loop is close to the stability boundary: the "
@@ -530,8 +534,12 @@ RiccatiSummary SolveRiccati(EquationKind kind, const Matrix& A, const Matrix& C,
       return;
     }
     if (!BuildProblem(&pr, rmin > rtol, &summary)) return;
+    // The state scaling (docs/riccati.md#scaling): the methods solve for Pt = P / d^2. Powers
+    // of 2 commute with rounding, so residual, rcond and bound are the original problem's.
+    if (options.balance) internal::ApplyStateScaling(&pr, internal::StateScalingExponent(pr));
     if (options.method == RiccatiMethod::kAuto) SolveAuto(pr, options, P, &summary);
     else Solve(pr, options, P, &summary);
+    if (pr.scale_exponent != 0) *P *= std::ldexp(1.0, 2 * pr.scale_exponent);
   });
   if (summary.method == RiccatiMethod::kAuto) summary.method = RiccatiMethod::kDoubling;
   summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();

@@ -12,6 +12,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
@@ -38,6 +39,13 @@ namespace {
 // Re(alpha / beta) < 0 (beta may carry the sign; an infinite eigenvalue is never stable).
 int SelectContinuous(const double* ar, const double* /*ai*/, const double* b) {
   return (*ar) * (*b) < 0.0 ? 1 : 0;
+}
+
+// "1.23e-17" (std::to_string's fixed format prints a tiny rcond as 0.000000).
+std::string RcondText(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
 }
 
 // |alpha| < |beta|.
@@ -121,11 +129,11 @@ MethodResult SolveSchur(const RiccatiProblem& pr, Matrix* P) {
   if (!(rcond > 64.0 * static_cast<double>(n) * std::numeric_limits<double>::epsilon())) {
     result.status = Status::kNoUniqueSolution;
     result.message = "the stable deflating subspace has a singular Z11 (rcond " +
-                     std::to_string(rcond) + "): no stabilizing solution";
+                     RcondText(rcond) + "): no stabilizing solution";
     return result;
   }
   if (rcond < 1e-8)
-    result.warnings.push_back("schur: Z11 is ill-conditioned (rcond " + std::to_string(rcond) +
+    result.warnings.push_back("schur: Z11 is ill-conditioned (rcond " + RcondText(rcond) +
                               "); refinement corrects the result");
   *P = lu.solve(Z21.transpose()).transpose();
   Symmetrize(P);

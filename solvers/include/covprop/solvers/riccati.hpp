@@ -56,6 +56,10 @@ struct RiccatiOptions {
   /// off, 1 on. A few closed-loop Lyapunov solves in the Schur basis.
   int estimate_condition = -1;
   int condition_auto_limit = 400;
+  /// Scale the state by a power of 2, P = d^2 Pt, when the problem is badly scaled (a scalar
+  /// model's ||P|| beyond 2^-20 .. 2^20), before any method; exact, undone on return, and the
+  /// residual, rcond and error bound are the original problem's. docs/riccati.md#scaling.
+  bool balance = true;
   /// 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k threads (the
   /// double-double residual; BLAS threads are OpenBLAS's own). Results never depend on it.
   int num_threads = 0;
@@ -78,7 +82,8 @@ struct RiccatiSummary {
   RiccatiMethod method = RiccatiMethod::kAuto;  ///< the method that produced P (never kAuto)
   /// kSuccess, kNoUniqueSolution (no stabilizing solution: see modes), kNotConverged,
   /// kNotPositiveDefinite (discrete: C P C^T + R not positive definite at the solution),
-  /// kNumericalFailure (E singular, a LAPACK failure, a breakdown), kCancelled.
+  /// kNumericalFailure (E singular, a LAPACK failure, a breakdown, a computed P that is not
+  /// stabilizing while no mode rules a stabilizing solution out), kCancelled.
   Status status = Status::kSuccess;
   std::string message;  ///< one line; why a solve failed
   int n = 0;            ///< states

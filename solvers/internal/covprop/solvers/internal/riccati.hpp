@@ -43,11 +43,23 @@ struct RiccatiProblem {
   /// Size of the balanced Hamiltonian, sqrt(||At||_F^2 + ||G||_F ||Qt||_F) (or from As, Qs), for
   /// absolute tolerances; 1 when that is 0.
   double scale = 1.0;
+  /// The state scaling (docs/riccati.md#scaling): the problem above is that of Pt = P / d^2,
+  /// d = 2^scale_exponent, with C, Q, S pointing at the scaled copies below (0: unscaled).
+  int scale_exponent = 0;
+  Matrix scaled_C, scaled_Q, scaled_S;
 
   bool generalized() const { return E != nullptr; }
   /// M <- E^{-1} M E^{-T} (no-op without E): maps an original residual to the standard form.
   void MapToStandard(Matrix* M) const;
 };
+
+/// The exponent e of the state scaling d = 2^e for a built (unscaled) problem: d^2 is the power
+/// of 4 nearest to the scalar model's ||P||, and e = 0 when that is within 2^-20 .. 2^20 or the
+/// problem has no G (singular R). docs/riccati.md#scaling.
+int StateScalingExponent(const RiccatiProblem& problem);
+/// Scales a built problem in place by d = 2^e (C d, Q d^-2, S d^-1 and their standard forms;
+/// exact); P of the scaled problem times d^2 is that of the original. e = 0: unchanged.
+void ApplyStateScaling(RiccatiProblem* problem, int e);
 
 /// What one method reports back to the dispatcher.
 struct MethodResult {
