@@ -9,10 +9,12 @@ namespace covprop::internal {
 
 namespace {
 
-// The scaling is applied only when the estimated ||P|| is outside [2^-2k, 2^2k] for this k:
-// below, the Schur method's Z11 (smallest singular value about 1 / ||P||) keeps enough digits
-// for the refinement, and well-scaled problems stay bitwise unchanged.
-constexpr int kScalingMinExponent = 10;
+// The scaling is applied only when the estimated ||P|| is outside [2^-2k, 2^2k] (about 1e-12 ..
+// 1e12) for this k. Within, the Schur method's Z11 (its entries about 1 / ||P|| of Z21's) keeps
+// enough digits for the refinement (CAREX 2.6 still refines to rounding from ||P|| = 2^48), and
+// the problem stays bitwise unchanged. The scalar model's ||P|| can be far off for a non-normal
+// A (DAREX 2.1, r = 1e8: 2.9e9 against 1.3e5), which this margin absorbs.
+constexpr int kScalingMinExponent = 20;
 // |e| at most this: d^2 Q and d^-2 Q stay far from overflow and underflow.
 constexpr int kScalingMaxExponent = 256;
 

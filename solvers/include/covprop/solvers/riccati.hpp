@@ -57,7 +57,7 @@ struct RiccatiOptions {
   int estimate_condition = -1;
   int condition_auto_limit = 400;
   /// Scale the state by a power of 2, P = d^2 Pt, when the problem is badly scaled (a scalar
-  /// model's ||P|| beyond 2^-20 .. 2^20), before any method; exact, undone on return, and the
+  /// model's ||P|| beyond 2^-40 .. 2^40), before any method; exact, undone on return, and the
   /// residual, rcond and error bound are the original problem's. docs/riccati.md#scaling.
   bool balance = true;
   /// 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k threads (the

@@ -54,7 +54,7 @@ struct RiccatiProblem {
 };
 
 /// The exponent e of the state scaling d = 2^e for a built (unscaled) problem: d^2 is the power
-/// of 4 nearest to the scalar model's ||P||, and e = 0 when that is within 2^-20 .. 2^20 or the
+/// of 4 nearest to the scalar model's ||P||, and e = 0 when that is within 2^-40 .. 2^40 or the
 /// problem has no G (singular R). docs/riccati.md#scaling.
 int StateScalingExponent(const RiccatiProblem& problem);
 /// Scales a built problem in place by d = 2^e (C d, Q d^-2, S d^-1 and their standard forms;
