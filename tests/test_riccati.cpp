@@ -526,6 +526,114 @@ TEST(RiccatiFailure, UndrivenBoundaryModeIsNamed) {
   }
 }
 
+// ---- state scaling (docs/riccati.md#scaling) ---------------------------------------------
+
+// The problem of P' = D P D (D diagonal): A' = D A D^-1, C' = C D^-1, Q' = D Q D, S' = D S.
+// With powers of 2 the data are exact, and so is the relation between the two solutions.
+struct ScaledProblem {
+  Matrix A, C, Q, S;
+};
+ScaledProblem ScaleState(const Problem& pr, const Matrix& S, const Eigen::VectorXd& d) {
+  const auto D = d.asDiagonal();
+  const auto Di = d.cwiseInverse().asDiagonal();
+  ScaledProblem sp;
+  sp.A = D * pr.A * Di;
+  sp.C = pr.C * Di;
+  sp.Q = D * pr.Q * D;
+  sp.S = D * S;
+  return sp;
+}
+
+// A state scaling by 2^k, per state (units of very different size) and uniform (a covariance
+// of size 2^80 or 2^-80, where the state scaling acts): every method returns P' = D P D to
+// rounding, P from the unscaled problem.
+TEST(RiccatiScaling, ScaledStateGivesScaledSolution) {
+  const Eigen::Index n = 6, p = 2;
+  for (EquationKind kind : {kC, kD}) {
+    Problem base = Random(kind, n, p, true, 91);
+    const Matrix S = 0.3 * test::RandomNormal(n, p, 92);
+    base.Q += S * base.R.inverse() * S.transpose();  // Q - S R^-1 S^T stays semidefinite
+    base.Q = (0.5 * (base.Q + base.Q.transpose())).eval();
+    Eigen::VectorXd per_state(n), up(n), down(n);
+    for (Eigen::Index i = 0; i < n; ++i) per_state(i) = std::ldexp(1.0, static_cast<int>(7 * i) - 17);
+    up.setConstant(std::ldexp(1.0, 40));
+    down.setConstant(std::ldexp(1.0, -40));
+    for (const Eigen::VectorXd& d : {per_state, up, down}) {
+      const ScaledProblem sp = ScaleState(base, S, d);
+      for (RiccatiMethod m : kMethods) {
+        Matrix P, Ps;
+        const RiccatiSummary s = SolveRiccati(kind, base.A, base.C, base.Q, base.R, &P, With(m), &S);
+        const RiccatiSummary ss =
+            SolveRiccati(kind, sp.A, sp.C, sp.Q, base.R, &Ps, With(m), &sp.S);
+        SCOPED_TRACE(std::string(ToString(kind)) + " " + ToString(m) + " d(0) " +
+                     std::to_string(d(0)));
+        ASSERT_EQ(s.status, Status::kSuccess) << s.FullReport();
+        ASSERT_EQ(ss.status, Status::kSuccess) << ss.FullReport();
+        EXPECT_TRUE(Ps == Ps.transpose());
+        const Matrix back = d.cwiseInverse().asDiagonal() * Ps * d.cwiseInverse().asDiagonal();
+        EXPECT_LE((back - P).norm() / P.norm(), 1e-13);
+        // Stabilizing: the closed loop of Ps is D times that of D^-1 Ps D^-1 in the base
+        // problem times D^-1 (evaluated there, where it is well scaled).
+        EXPECT_TRUE(Stable(kind, ClosedLoopEigenvalues(kind, base.A, base.C, base.R, back, &S)));
+        // The summary refers to the problem as given: its residual (independently evaluated
+        // on the scaled data) and the same closed loop as the unscaled problem.
+        EXPECT_LE(IndependentResidual(kind, sp.A, sp.C, sp.Q, base.R, Ps, &sp.S), 1e-15);
+        EXPECT_LE(ss.relative_residual, 2e-15);
+        const double ref = kind == kC ? s.spectral_abscissa : s.spectral_radius;
+        const double got = kind == kC ? ss.spectral_abscissa : ss.spectral_radius;
+        EXPECT_NEAR(got, ref, 1e-10 * std::abs(ref));
+        if (d(0) == d(n - 1)) {  // uniform: the scaled solve is that of the original problem
+          EXPECT_NEAR(ss.rcond_estimate, s.rcond_estimate, 1e-12 * s.rcond_estimate);
+          EXPECT_NEAR(ss.forward_error_bound, s.forward_error_bound,
+                      1e-3 * s.forward_error_bound);
+        }
+      }
+    }
+  }
+}
+
+// A uniform scaling of 2^40 is beyond what the Schur method resolves unscaled (Z11's entries
+// 2^-80 of Z21's): balance = false fails or loses most digits, the default solves it.
+TEST(RiccatiScaling, BalanceRescuesTheSchurMethod) {
+  const Problem base = Random(kC, 6, 2, false, 93);
+  const Matrix S = Matrix::Zero(6, 2);
+  Eigen::VectorXd d(6);
+  d.setConstant(std::ldexp(1.0, 40));
+  const ScaledProblem sp = ScaleState(base, S, d);
+  Matrix P;
+  ASSERT_EQ(SolveRiccati(kC, base.A, base.C, base.Q, base.R, &P, With(RiccatiMethod::kSchur)).status,
+            Status::kSuccess);
+  RiccatiOptions o = With(RiccatiMethod::kSchur);
+  o.refinement_steps = 0;
+  Matrix Pb, Pu;
+  ASSERT_EQ(SolveRiccati(kC, sp.A, sp.C, sp.Q, base.R, &Pb, o).status, Status::kSuccess);
+  EXPECT_LE((Pb * std::ldexp(1.0, -80) - P).norm() / P.norm(), 1e-13);
+  o.balance = false;
+  const RiccatiSummary su = SolveRiccati(kC, sp.A, sp.C, sp.Q, base.R, &Pu, o);
+  if (su.status == Status::kSuccess)
+    EXPECT_GT((Pu * std::ldexp(1.0, -80) - P).norm() / P.norm(), 1e-8) << su.FullReport();
+}
+
+// A well-scaled problem is not scaled (D = I): balance on and off give bitwise the same P and
+// summary figures, for the Schur method too (whose QZ would see any scaling).
+TEST(RiccatiScaling, WellScaledProblemIsUnchanged) {
+  for (EquationKind kind : {kC, kD}) {
+    const Problem pr = Random(kind, 8, 2, true, 94);
+    for (RiccatiMethod m : kMethods) {
+      RiccatiOptions on = With(m), off = With(m);
+      off.balance = false;
+      Matrix P1, P0;
+      const RiccatiSummary s1 = SolveRiccati(kind, pr.A, pr.C, pr.Q, pr.R, &P1, on);
+      const RiccatiSummary s0 = SolveRiccati(kind, pr.A, pr.C, pr.Q, pr.R, &P0, off);
+      SCOPED_TRACE(std::string(ToString(kind)) + " " + ToString(m));
+      ASSERT_EQ(s1.status, Status::kSuccess);
+      EXPECT_TRUE(P1 == P0);
+      EXPECT_EQ(s1.relative_residual, s0.relative_residual);
+      EXPECT_EQ(s1.rcond_estimate, s0.rcond_estimate);
+    }
+  }
+}
+
 // ---- bad input -----------------------------------------------------------------------------
 
 TEST(RiccatiInput, RNotPositiveDefiniteIsInputError) {

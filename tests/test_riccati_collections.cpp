@@ -74,22 +74,56 @@ TEST(RiccatiCollections, Carex24NearBoundaryForwardError) {
 }
 
 // CAREX 2.6 (Petkov et al. 1987): increasingly badly scaled Hamiltonian; exact X = V D V.
-TEST(RiccatiCollections, Carex26BadlyScaledForwardError) {
-  const double eps = 1e7, best = 2.1e-15;  // SB02OD (SciPy: 1.1e-2)
+Regulator Carex26(double eps, Matrix* X) {
   const Matrix V = Matrix::Identity(3, 3) - (2.0 / 3.0) * Matrix::Constant(3, 3, 1.0);
   Regulator g;
   g.A = V * Eigen::Vector3d(eps, 2 * eps, 3 * eps).asDiagonal() * V;
   g.B = Matrix::Identity(3, 3);
   g.R = eps * Matrix::Identity(3, 3);
   g.Q = V * Eigen::Vector3d(1.0 / eps, 1.0, eps).asDiagonal() * V;
+  g.Q = (0.5 * (g.Q + g.Q.transpose())).eval();
   const double e2 = eps * eps;
   const Eigen::Vector3d x(e2 + std::sqrt(e2 * e2 + 1.0), 2 * e2 + std::sqrt(4 * e2 * e2 + eps),
                           3 * e2 + eps * std::sqrt(9 * e2 + 1.0));
-  const Matrix X = V * x.asDiagonal() * V;
-  Matrix P;
-  const RiccatiSummary s = SolveFilterForm(g, &P);
-  ASSERT_EQ(s.status, Status::kSuccess) << s.message;
-  EXPECT_LE(ForwardError(P, X), Goal(best)) << ToString(s.method);
+  *X = V * x.asDiagonal() * V;
+  return g;
+}
+
+// At eps = 1e8 ||X|| = 7.5e16 and G = 1e-8 I: unscaled, the Schur vectors' Z11 (about 1 / ||X||
+// of Z21) is rounding noise and doubling breaks down (I + G_k H_k tends to I + Y X with Y the
+// dual solution, 2e16: singular to working precision, whatever the scaling); the state scaling
+// (docs/riccati.md#scaling) lets schur solve it to SB02OD's level.
+TEST(RiccatiCollections, Carex26BadlyScaledForwardError) {
+  // eps and the better of SB02OD / SciPy's forward error at it (SciPy: 1.1e-2, not stabilizing).
+  const double cases[][2] = {{1e7, 2.1e-15}, {1e8, 6.8e-16}};
+  for (const auto& [eps, best] : cases) {
+    Matrix X, P;
+    const Regulator g = Carex26(eps, &X);
+    const RiccatiSummary s = SolveFilterForm(g, &P);
+    ASSERT_EQ(s.status, Status::kSuccess) << "eps " << eps << ": " << s.message;
+    EXPECT_LE(ForwardError(P, X), Goal(best)) << "eps " << eps << ", " << ToString(s.method);
+    // Stabilizing: the closed loop's eigenvalues are -sqrt(a_i^2 + g q_i), about -i eps.
+    ASSERT_EQ(s.closed_loop_eigenvalues.size(), 3);
+    EXPECT_LT(s.spectral_abscissa, -0.5 * eps);
+    const Matrix K = RiccatiGain(EquationKind::kContinuous, g.A.transpose(), g.B.transpose(), g.R, P);
+    const Eigen::VectorXcd l = Matrix(g.A.transpose() - K * g.B.transpose()).eigenvalues();
+    EXPECT_LT(l.real().maxCoeff(), -0.5 * eps) << l.transpose();
+    EXPECT_LE(RegulatorResidual(true, g.A, g.B, g.Q, g.R, P), 1e-15);
+  }
+}
+
+// Without the scaling the same example is refused, and as a numerical failure: no mode rules a
+// stabilizing solution out, so the refusal must not claim there is none.
+TEST(RiccatiCollections, Carex26UnscaledIsANumericalFailureNotANoSolution) {
+  Matrix X, P;
+  const Regulator g = Carex26(1e8, &X);
+  RiccatiOptions o;
+  o.balance = false;
+  const RiccatiSummary s = SolveRiccati(EquationKind::kContinuous, g.A.transpose(),
+                                        g.B.transpose(), g.Q, g.R, &P, o);
+  EXPECT_EQ(s.status, Status::kNumericalFailure) << s.message;
+  EXPECT_TRUE(s.modes.empty());
+  EXPECT_EQ(s.message.find("no stabilizing solution:"), std::string::npos) << s.message;
 }
 
 // CAREX 2.7 (Chow/Kokotovic 1976, tape drive) at eps = 1e-8: a stable mode that C does not see

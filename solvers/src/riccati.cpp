@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "covprop/core/error.hpp"
 #include "covprop/core/internal/threads.hpp"
@@ -224,6 +225,41 @@ bool BuildProblem(internal::RiccatiProblem* pr, bool r_definite, RiccatiSummary*
     summary->warnings.push_back(std::string(pr->has_s ? "Q - S R^-1 S'" : "Q") +
                                 " is not positive semidefinite: P may not be a covariance");
   return true;
+}
+
+// The data of the scaled problem (docs/riccati.md#scaling) and D's diagonal.
+struct ScaledData {
+  Eigen::VectorXd d;
+  Matrix A, C, Q, S, E;
+};
+
+// The problem of Pt = D^-1 P D^-1 with D = diag(2^k_i), built like the original. False (the
+// original is then solved as it is) when its E turns out too ill-conditioned to invert.
+bool BuildScaled(const internal::RiccatiProblem& pr, const std::vector<int>& k, ScaledData* data,
+                 internal::RiccatiProblem* scaled) {
+  const Index n = pr.n;
+  data->d.resize(n);
+  for (Index i = 0; i < n; ++i) data->d(i) = std::ldexp(1.0, k[static_cast<std::size_t>(i)]);
+  const auto D = data->d.asDiagonal();
+  const Eigen::VectorXd di = data->d.cwiseInverse();
+  const auto Di = di.asDiagonal();
+  data->A = Di * *pr.A * D;
+  data->C = *pr.C * D;
+  data->Q = Di * *pr.Q * Di;
+  if (pr.S) data->S = Di * *pr.S;
+  if (pr.E) data->E = Di * *pr.E * D;
+  scaled->continuous = pr.continuous;
+  scaled->n = pr.n;
+  scaled->p = pr.p;
+  scaled->A = &data->A;
+  scaled->C = &data->C;
+  scaled->Q = &data->Q;
+  scaled->R = pr.R;
+  scaled->S = pr.S ? &data->S : nullptr;
+  scaled->E = pr.E ? &data->E : nullptr;
+  // Its warnings repeat the original's, which are already in the summary.
+  RiccatiSummary discard;
+  return BuildProblem(scaled, pr.r_definite, &discard);
 }
 
 internal::MethodResult RunMethod(RiccatiMethod method, const internal::RiccatiProblem& pr,
@@ -534,12 +570,18 @@ RiccatiSummary SolveRiccati(EquationKind kind, const Matrix& A, const Matrix& C,
       return;
     }
     if (!BuildProblem(&pr, rmin > rtol, &summary)) return;
-    // The state scaling (docs/riccati.md#scaling): the methods solve for Pt = P / d^2. Powers
-    // of 2 commute with rounding, so residual, rcond and bound are the original problem's.
-    if (options.balance) internal::ApplyStateScaling(&pr, internal::StateScalingExponent(pr));
-    if (options.method == RiccatiMethod::kAuto) SolveAuto(pr, options, P, &summary);
-    else Solve(pr, options, P, &summary);
-    if (pr.scale_exponent != 0) *P *= std::ldexp(1.0, 2 * pr.scale_exponent);
+    // The state scaling (docs/riccati.md#scaling): the methods solve for Pt = D^-1 P D^-1.
+    // Powers of 2 commute with rounding, so residual, rcond and bound are the original's.
+    const std::vector<int> k =
+        options.balance ? internal::StateScalingExponents(pr) : std::vector<int>();
+    ScaledData data;
+    internal::RiccatiProblem scaled;
+    const internal::RiccatiProblem* use = &pr;
+    if (!k.empty() && BuildScaled(pr, k, &data, &scaled)) use = &scaled;
+    if (options.method == RiccatiMethod::kAuto) SolveAuto(*use, options, P, &summary);
+    else Solve(*use, options, P, &summary);
+    if (use == &scaled && P->size() == n * n)
+      *P = data.d.asDiagonal() * *P * data.d.asDiagonal();
   });
   if (summary.method == RiccatiMethod::kAuto) summary.method = RiccatiMethod::kDoubling;
   summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();

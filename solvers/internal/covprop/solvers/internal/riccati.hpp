@@ -43,23 +43,18 @@ struct RiccatiProblem {
   /// Size of the balanced Hamiltonian, sqrt(||At||_F^2 + ||G||_F ||Qt||_F) (or from As, Qs), for
   /// absolute tolerances; 1 when that is 0.
   double scale = 1.0;
-  /// The state scaling (docs/riccati.md#scaling): the problem above is that of Pt = P / d^2,
-  /// d = 2^scale_exponent, with C, Q, S pointing at the scaled copies below (0: unscaled).
-  int scale_exponent = 0;
-  Matrix scaled_C, scaled_Q, scaled_S;
-
   bool generalized() const { return E != nullptr; }
   /// M <- E^{-1} M E^{-T} (no-op without E): maps an original residual to the standard form.
   void MapToStandard(Matrix* M) const;
 };
 
-/// The exponent e of the state scaling d = 2^e for a built (unscaled) problem: d^2 is the power
-/// of 4 nearest to the scalar model's ||P||, and e = 0 when that is within 2^-40 .. 2^40 or the
-/// problem has no G (singular R). docs/riccati.md#scaling.
-int StateScalingExponent(const RiccatiProblem& problem);
-/// Scales a built problem in place by d = 2^e (C d, Q d^-2, S d^-1 and their standard forms;
-/// exact); P of the scaled problem times d^2 is that of the original. e = 0: unchanged.
-void ApplyStateScaling(RiccatiProblem* problem, int e);
+/// The state scaling D = diag(2^k_i) of docs/riccati.md#scaling for a built problem: the
+/// methods then solve the problem of Pt = D^-1 P D^-1 (A D^-1 A D, C D, Q D^-1 Q D^-1, S D^-1 S,
+/// E D^-1 E D; exact). Per state, a symplectic balancing of the Hamiltonian (applied when its
+/// exponents spread over 2^16 or more); uniformly, d^2 the power of 4 nearest to a scalar model's
+/// ||P|| (applied beyond about 2^-39 .. 2^39). Empty (D = I) for a well-scaled problem or
+/// without G (singular R). O(n^2) per balancing sweep.
+std::vector<int> StateScalingExponents(const RiccatiProblem& problem);
 
 /// What one method reports back to the dispatcher.
 struct MethodResult {
