@@ -544,6 +544,18 @@ ScaledProblem ScaleState(const Problem& pr, const Matrix& S, const Eigen::Vector
   return sp;
 }
 
+// 1 / (||Omega^-1||_1 ||Omega||_1) of the closed-loop Lyapunov operator of A_c (continuous
+// A_c X + X A_c^T, discrete A_c X A_c^T - X) from its Kronecker matrix: what rcond_estimate
+// estimates (within the estimator's and the Schur basis' factors).
+double ExactRcond(EquationKind kind, const Matrix& Ac) {
+  const Eigen::Index n = Ac.rows();
+  const Matrix I = Matrix::Identity(n, n);
+  const Matrix op = kind == kC ? Matrix(Eigen::kroneckerProduct(I, Ac) + Eigen::kroneckerProduct(Ac, I))
+                               : Matrix(Eigen::kroneckerProduct(Ac, Ac) - Matrix::Identity(n * n, n * n));
+  auto norm1 = [](const Matrix& m) { return m.cwiseAbs().colwise().sum().maxCoeff(); };
+  return 1.0 / (norm1(op) * norm1(op.inverse()));
+}
+
 // A state scaling by 2^k, per state (units of very different size) and uniform (a covariance
 // of size 2^80 or 2^-80, where the state scaling acts): every method returns P' = D P D to
 // rounding, P from the unscaled problem.
@@ -582,6 +594,16 @@ TEST(RiccatiScaling, ScaledStateGivesScaledSolution) {
         const double ref = kind == kC ? s.spectral_abscissa : s.spectral_radius;
         const double got = kind == kC ? ss.spectral_abscissa : ss.spectral_radius;
         EXPECT_NEAR(got, ref, 1e-10 * std::abs(ref));
+        // rcond and the error bound are the problem's as given (its closed loop D A_c D^-1),
+        // not the balanced one's: per state they differ by orders of magnitude here.
+        const Matrix Kg = RiccatiGain(kind, sp.A, sp.C, base.R, Ps, &sp.S);
+        const double exact = ExactRcond(kind, sp.A - Kg * sp.C);
+        // (The estimate's ||Omega||_1 is taken from the Schur form, which for A_c of entries
+        // spread over 2^70 is off by up to a factor of about 100 in the discrete case.)
+        EXPECT_GT(ss.rcond_estimate, exact / 1e3) << "exact " << exact;
+        EXPECT_LT(ss.rcond_estimate, exact * 1e3) << "exact " << exact;
+        const Matrix DPD = d.asDiagonal() * P * d.asDiagonal();
+        EXPECT_LE((Ps - DPD).norm() / Ps.norm(), ss.forward_error_bound + 1e-15);
         if (d(0) == d(n - 1)) {  // uniform: the scaled solve is that of the original problem
           EXPECT_NEAR(ss.rcond_estimate, s.rcond_estimate, 1e-12 * s.rcond_estimate);
           EXPECT_NEAR(ss.forward_error_bound, s.forward_error_bound,

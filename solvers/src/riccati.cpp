@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -260,6 +261,47 @@ bool BuildScaled(const internal::RiccatiProblem& pr, const std::vector<int>& k, 
   // Its warnings repeat the original's, which are already in the summary.
   RiccatiSummary discard;
   return BuildProblem(scaled, pr.r_definite, &discard);
+}
+
+// After a solve of a problem scaled per state (not uniformly: there every figure is exactly
+// the original's), the residual, rcond and bound of the original problem for its P.
+void ReportOnOriginal(const internal::RiccatiProblem& pr, const Matrix& P,
+                      RiccatiSummary* summary) {
+  const Index n = pr.n;
+  double numerator = 0.0, denominator = 0.0;
+  internal::ContractResidual(pr.continuous, *pr.A, *pr.C, *pr.Q, *pr.R, P, pr.S, pr.E,
+                             &numerator, &denominator);
+  Matrix residual;  // of the original equation in double-double, when the solve used one
+  if (summary->extended_residual) {
+    residual = internal::ExtendedResidual(pr, P);
+    numerator = residual.norm();
+  }
+  summary->relative_residual = denominator > 0 ? numerator / denominator : numerator;
+  if (std::isnan(summary->rcond_estimate)) return;  // not estimated
+  Matrix K, Ac;
+  internal::ClosedLoop(pr, P, &K, &Ac);
+  internal::RealSchurForm schur;
+  std::string error;
+  if (!Ac.allFinite() || !internal::ComputeRealSchur(Ac, &schur, &error, false)) return;
+  const double sep = internal::EstimateSep(pr.continuous, schur.T);
+  const double tnorm = schur.T.cwiseAbs().colwise().sum().maxCoeff();
+  const double lnorm = pr.continuous ? 2.0 * tnorm : tnorm * tnorm + 1.0;
+  summary->rcond_estimate = lnorm > 0 ? sep / lnorm : 1.0;
+  // The bound as in Solve: the standard-form residual and its rounding over sep.
+  double terms = denominator;
+  const Matrix standard = internal::StandardResidual(pr, P, K, &terms);
+  if (!pr.E) terms = denominator;
+  double rnorm = standard.norm();
+  if (summary->extended_residual) {
+    pr.MapToStandard(&residual);
+    rnorm = residual.norm();
+  }
+  const double rounding =
+      (summary->extended_residual ? 1.0 : static_cast<double>(n)) * kEps * terms;
+  const double pnorm = P.norm();
+  summary->forward_error_bound =
+      sep > 0.0 && pnorm > 0 ? (rnorm + rounding) / (sep * pnorm) + kEps
+                             : std::numeric_limits<double>::quiet_NaN();
 }
 
 internal::MethodResult RunMethod(RiccatiMethod method, const internal::RiccatiProblem& pr,
@@ -580,8 +622,11 @@ RiccatiSummary SolveRiccati(EquationKind kind, const Matrix& A, const Matrix& C,
     if (!k.empty() && BuildScaled(pr, k, &data, &scaled)) use = &scaled;
     if (options.method == RiccatiMethod::kAuto) SolveAuto(*use, options, P, &summary);
     else Solve(*use, options, P, &summary);
-    if (use == &scaled && P->size() == n * n)
+    if (use == &scaled && P->size() == n * n) {
       *P = data.d.asDiagonal() * *P * data.d.asDiagonal();
+      const bool uniform = std::adjacent_find(k.begin(), k.end(), std::not_equal_to<>()) == k.end();
+      if (!uniform && summary.status == Status::kSuccess) ReportOnOriginal(pr, *P, &summary);
+    }
   });
   if (summary.method == RiccatiMethod::kAuto) summary.method = RiccatiMethod::kDoubling;
   summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();

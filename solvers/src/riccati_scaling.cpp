@@ -1,5 +1,6 @@
-// The state scaling of the dense Riccati solve: P = d^2 Pt with d a power of 2, chosen from a
-// scalar model of the equation so that Pt is of order 1. docs/riccati.md#scaling.
+// The state scaling of the dense Riccati solve, P = D Pt D with D = diag(2^k_i): a symplectic
+// balancing of the Hamiltonian per state, and a uniform factor from a scalar model of the
+// equation so that Pt is of order 1. docs/riccati.md#scaling.
 #include <algorithm>
 #include <cmath>
 #include <limits>

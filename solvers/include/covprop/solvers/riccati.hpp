@@ -56,9 +56,10 @@ struct RiccatiOptions {
   /// off, 1 on. A few closed-loop Lyapunov solves in the Schur basis.
   int estimate_condition = -1;
   int condition_auto_limit = 400;
-  /// Scale the state by a power of 2, P = d^2 Pt, when the problem is badly scaled (a scalar
-  /// model's ||P|| beyond 2^-40 .. 2^40), before any method; exact, undone on return, and the
-  /// residual, rcond and error bound are the original problem's. docs/riccati.md#scaling.
+  /// Scale the state by a diagonal D of powers of 2, P = D Pt D, before any method when the
+  /// problem is badly scaled (state scales spread over 2^16, or a scalar model's ||P|| beyond
+  /// about 1e+-12); exact, undone on return, and the residual, rcond and error bound are the
+  /// original problem's. A well-scaled problem is solved unchanged. docs/riccati.md#scaling.
   bool balance = true;
   /// 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k threads (the
   /// double-double residual; BLAS threads are OpenBLAS's own). Results never depend on it.
