@@ -70,8 +70,11 @@ std::vector<int> StateScalingExponents(const RiccatiProblem& pr) {
       while (up < 0.5 * down && step < kScalingMaxExponent) up *= 2.0, down *= 0.5, ++step;
       while (up >= 2.0 * down && step > -kScalingMaxExponent) up *= 0.5, down *= 2.0, --step;
       if (step == 0 || !(up + down < 0.95 * sum)) continue;
-      k[static_cast<std::size_t>(i)] += step;
-      d(i) = std::ldexp(1.0, k[static_cast<std::size_t>(i)]);
+      int& ki = k[static_cast<std::size_t>(i)];
+      const int next = std::max(-kScalingMaxExponent, std::min(kScalingMaxExponent, ki + step));
+      if (next == ki) continue;  // at the bound: d stays far from overflow
+      ki = next;
+      d(i) = std::ldexp(1.0, ki);
       changed = 1;
     }
   }
