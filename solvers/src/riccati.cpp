@@ -8,10 +8,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "covprop/core/error.hpp"
 #include "covprop/core/internal/threads.hpp"
@@ -226,6 +228,82 @@ bool BuildProblem(internal::RiccatiProblem* pr, bool r_definite, RiccatiSummary*
   return true;
 }
 
+// The data of the scaled problem (docs/riccati.md#scaling) and D's diagonal.
+struct ScaledData {
+  Eigen::VectorXd d;
+  Matrix A, C, Q, S, E;
+};
+
+// The problem of Pt = D^-1 P D^-1 with D = diag(2^k_i), built like the original. False (the
+// original is then solved as it is) when its E turns out too ill-conditioned to invert.
+bool BuildScaled(const internal::RiccatiProblem& pr, const std::vector<int>& k, ScaledData* data,
+                 internal::RiccatiProblem* scaled) {
+  const Index n = pr.n;
+  data->d.resize(n);
+  for (Index i = 0; i < n; ++i) data->d(i) = std::ldexp(1.0, k[static_cast<std::size_t>(i)]);
+  const auto D = data->d.asDiagonal();
+  const Eigen::VectorXd di = data->d.cwiseInverse();
+  const auto Di = di.asDiagonal();
+  data->A = Di * *pr.A * D;
+  data->C = *pr.C * D;
+  data->Q = Di * *pr.Q * Di;
+  if (pr.S) data->S = Di * *pr.S;
+  if (pr.E) data->E = Di * *pr.E * D;
+  scaled->continuous = pr.continuous;
+  scaled->n = pr.n;
+  scaled->p = pr.p;
+  scaled->A = &data->A;
+  scaled->C = &data->C;
+  scaled->Q = &data->Q;
+  scaled->R = pr.R;
+  scaled->S = pr.S ? &data->S : nullptr;
+  scaled->E = pr.E ? &data->E : nullptr;
+  // Its warnings repeat the original's, which are already in the summary.
+  RiccatiSummary discard;
+  return BuildProblem(scaled, pr.r_definite, &discard);
+}
+
+// After a solve of a problem scaled per state (not uniformly: there every figure is exactly
+// the original's), the residual, rcond and bound of the original problem for its P.
+void ReportOnOriginal(const internal::RiccatiProblem& pr, const Matrix& P,
+                      RiccatiSummary* summary) {
+  const Index n = pr.n;
+  double numerator = 0.0, denominator = 0.0;
+  internal::ContractResidual(pr.continuous, *pr.A, *pr.C, *pr.Q, *pr.R, P, pr.S, pr.E,
+                             &numerator, &denominator);
+  Matrix residual;  // of the original equation in double-double, when the solve used one
+  if (summary->extended_residual) {
+    residual = internal::ExtendedResidual(pr, P);
+    numerator = residual.norm();
+  }
+  summary->relative_residual = denominator > 0 ? numerator / denominator : numerator;
+  if (std::isnan(summary->rcond_estimate)) return;  // not estimated
+  Matrix K, Ac;
+  internal::ClosedLoop(pr, P, &K, &Ac);
+  internal::RealSchurForm schur;
+  std::string error;
+  if (!Ac.allFinite() || !internal::ComputeRealSchur(Ac, &schur, &error, false)) return;
+  const double sep = internal::EstimateSep(pr.continuous, schur.T);
+  const double tnorm = schur.T.cwiseAbs().colwise().sum().maxCoeff();
+  const double lnorm = pr.continuous ? 2.0 * tnorm : tnorm * tnorm + 1.0;
+  summary->rcond_estimate = lnorm > 0 ? sep / lnorm : 1.0;
+  // The bound as in Solve: the standard-form residual and its rounding over sep.
+  double terms = denominator;
+  const Matrix standard = internal::StandardResidual(pr, P, K, &terms);
+  if (!pr.E) terms = denominator;
+  double rnorm = standard.norm();
+  if (summary->extended_residual) {
+    pr.MapToStandard(&residual);
+    rnorm = residual.norm();
+  }
+  const double rounding =
+      (summary->extended_residual ? 1.0 : static_cast<double>(n)) * kEps * terms;
+  const double pnorm = P.norm();
+  summary->forward_error_bound =
+      sep > 0.0 && pnorm > 0 ? (rnorm + rounding) / (sep * pnorm) + kEps
+                             : std::numeric_limits<double>::quiet_NaN();
+}
+
 internal::MethodResult RunMethod(RiccatiMethod method, const internal::RiccatiProblem& pr,
                                  const RiccatiOptions& options, Matrix* P) {
   switch (method) {
@@ -376,13 +454,17 @@ void Solve(const internal::RiccatiProblem& pr, const RiccatiOptions& options, Ma
       return;
     }
     if (!stabilizing) {
-      summary->status = Status::kNoUniqueSolution;
-      summary->message = have_closed_loop ? "the solution found is not stabilizing (closed loop " +
-                                          std::string(pr.continuous ? "max Re " : "max |l| ") +
-                                          Num(pr.continuous ? summary->spectral_abscissa
-                                                            : summary->spectral_radius, 6) +
-                                          ")"
-                                    : "the closed loop could not be checked";
+      // No mode rules a stabilizing solution out, so one may well exist: the method missed it
+      // (rounding), which is a numerical failure, not a property of the equation.
+      summary->status = Status::kNumericalFailure;
+      summary->message =
+          have_closed_loop
+              ? "no stabilizing solution found: the computed P's closed loop is not stable (" +
+                    std::string(pr.continuous ? "max Re " : "max |l| ") +
+                    Num(pr.continuous ? summary->spectral_abscissa : summary->spectral_radius,
+                        6) +
+                    "), and no mode rules a stabilizing solution out"
+              : "the closed loop could not be checked";
       return;
     }
     summary->warnings.push_back("the closed loop is close to the stability boundary: the "
@@ -530,8 +612,21 @@ RiccatiSummary SolveRiccati(EquationKind kind, const Matrix& A, const Matrix& C,
       return;
     }
     if (!BuildProblem(&pr, rmin > rtol, &summary)) return;
-    if (options.method == RiccatiMethod::kAuto) SolveAuto(pr, options, P, &summary);
-    else Solve(pr, options, P, &summary);
+    // The state scaling (docs/riccati.md#scaling): the methods solve for Pt = D^-1 P D^-1.
+    // Powers of 2 commute with rounding, so residual, rcond and bound are the original's.
+    const std::vector<int> k =
+        options.balance ? internal::StateScalingExponents(pr) : std::vector<int>();
+    ScaledData data;
+    internal::RiccatiProblem scaled;
+    const internal::RiccatiProblem* use = &pr;
+    if (!k.empty() && BuildScaled(pr, k, &data, &scaled)) use = &scaled;
+    if (options.method == RiccatiMethod::kAuto) SolveAuto(*use, options, P, &summary);
+    else Solve(*use, options, P, &summary);
+    if (use == &scaled && P->size() == n * n) {
+      *P = data.d.asDiagonal() * *P * data.d.asDiagonal();
+      const bool uniform = std::adjacent_find(k.begin(), k.end(), std::not_equal_to<>()) == k.end();
+      if (!uniform && summary.status == Status::kSuccess) ReportOnOriginal(pr, *P, &summary);
+    }
   });
   if (summary.method == RiccatiMethod::kAuto) summary.method = RiccatiMethod::kDoubling;
   summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();

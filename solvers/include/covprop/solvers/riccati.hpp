@@ -56,6 +56,11 @@ struct RiccatiOptions {
   /// off, 1 on. A few closed-loop Lyapunov solves in the Schur basis.
   int estimate_condition = -1;
   int condition_auto_limit = 400;
+  /// Scale the state by a diagonal D of powers of 2, P = D Pt D, before any method when the
+  /// problem is badly scaled (state scales spread over 2^16, or a scalar model's ||P|| beyond
+  /// about 1e+-12); exact, undone on return, and the residual, rcond and error bound are the
+  /// original problem's. A well-scaled problem is solved unchanged. docs/riccati.md#scaling.
+  bool balance = true;
   /// 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k threads (the
   /// double-double residual; BLAS threads are OpenBLAS's own). Results never depend on it.
   int num_threads = 0;
@@ -78,7 +83,8 @@ struct RiccatiSummary {
   RiccatiMethod method = RiccatiMethod::kAuto;  ///< the method that produced P (never kAuto)
   /// kSuccess, kNoUniqueSolution (no stabilizing solution: see modes), kNotConverged,
   /// kNotPositiveDefinite (discrete: C P C^T + R not positive definite at the solution),
-  /// kNumericalFailure (E singular, a LAPACK failure, a breakdown), kCancelled.
+  /// kNumericalFailure (E singular, a LAPACK failure, a breakdown, a computed P that is not
+  /// stabilizing while no mode rules a stabilizing solution out), kCancelled.
   Status status = Status::kSuccess;
   std::string message;  ///< one line; why a solve failed
   int n = 0;            ///< states

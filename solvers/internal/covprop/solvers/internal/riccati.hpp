@@ -43,11 +43,18 @@ struct RiccatiProblem {
   /// Size of the balanced Hamiltonian, sqrt(||At||_F^2 + ||G||_F ||Qt||_F) (or from As, Qs), for
   /// absolute tolerances; 1 when that is 0.
   double scale = 1.0;
-
   bool generalized() const { return E != nullptr; }
   /// M <- E^{-1} M E^{-T} (no-op without E): maps an original residual to the standard form.
   void MapToStandard(Matrix* M) const;
 };
+
+/// The state scaling D = diag(2^k_i) of docs/riccati.md#scaling for a built problem: the
+/// methods then solve the problem of Pt = D^-1 P D^-1 (A D^-1 A D, C D, Q D^-1 Q D^-1, S D^-1 S,
+/// E D^-1 E D; exact). Per state, a symplectic balancing of the Hamiltonian (applied when its
+/// exponents spread over 2^16 or more); uniformly, d^2 the power of 4 nearest to a scalar model's
+/// ||P|| (applied beyond about 2^-39 .. 2^39). Empty (D = I) for a well-scaled problem or
+/// without G (singular R). O(n^2) per balancing sweep.
+std::vector<int> StateScalingExponents(const RiccatiProblem& problem);
 
 /// What one method reports back to the dispatcher.
 struct MethodResult {
