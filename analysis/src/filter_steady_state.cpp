@@ -386,10 +386,12 @@ FilterSteadyStateSummary FilterSteadyState(const LinearModel& model, EquationKin
   s.dt = model_discrete ? 0.0 : options.dt;
   s.state_names = model.states.size() == n ? model.states.names() : std::vector<std::string>{};
   if (s.state_names.empty())
-    for (Index i = 0; i < n; ++i) s.state_names.push_back("x" + std::to_string(i + 1));
+    for (Index i = 0; i < n; ++i)
+      s.state_names.push_back(std::string("x").append(std::to_string(i + 1)));
   s.measurement_names = m.names;
   if (s.measurement_names.empty())
-    for (Index k = 0; k < m.H.rows(); ++k) s.measurement_names.push_back("z" + std::to_string(k + 1));
+    for (Index k = 0; k < m.H.rows(); ++k)
+      s.measurement_names.push_back(std::string("z").append(std::to_string(k + 1)));
   RiccatiOptions ropt = options.riccati;
   ropt.num_threads = options.num_threads;
   if (n == 0) return s;

@@ -261,6 +261,7 @@ void BindRiccati(py::module_& m) {
   COVPROP_RW(opt, RiccatiOptions, extended_residual_limit, "largest n of double-double residual");
   COVPROP_RW(opt, RiccatiOptions, estimate_condition, "-1 automatic, 0 off, 1 on");
   COVPROP_RW(opt, RiccatiOptions, condition_auto_limit, "largest n of automatic estimate");
+  COVPROP_RW(opt, RiccatiOptions, balance, "power-of-2 state scaling of badly scaled problems");
   COVPROP_RW(opt, RiccatiOptions, num_threads, "0 all cores, 1 serial, k at most k");
 
   py::class_<RiccatiSummary> s(m, "RiccatiSummary",
