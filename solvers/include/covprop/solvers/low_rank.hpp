@@ -90,7 +90,7 @@ struct LowRankOptions {
   /// (W the last ADI residual factor, D the directions compression dropped; QR of the
   /// narrower [W, A D, E D]) when that takes fewer flops, and keep it only when 16 Gaussian
   /// probes of the returned Z confirm it to 5 % of max(residual, tolerance level) (else the
-  /// QR of [A Z, E Z, B]). False: always the QR. docs/low-rank-adi.md#exact-residual.
+  /// QR of [A Z, E Z, B]). False: always the QR. `docs/low-rank-adi.md#exact-residual`.
   bool residual_identity = true;
   /// Use CHOLMOD when A and E are symmetric and the shifted matrix is definite; else UMFPACK.
   bool allow_cholesky = true;
@@ -131,7 +131,7 @@ struct LowRankSummary {
   bool exact_residual = false;  ///< the two residuals above were computed exactly
   /// ... by the ADI identity R(Z Z^T) = W W^T - (A D (E D)^T + E D (A D)^T) (D the dropped
   /// directions; Gaussian probes of the returned Z confirmed it to 2 %) rather than the QR of
-  /// [A Z, E Z, B] (docs/low-rank-adi.md#exact-residual).
+  /// [A Z, E Z, B] (`docs/low-rank-adi.md#exact-residual`).
   bool residual_by_identity = false;
   /// Ritz values found by the shift computation (for failure messages).
   std::vector<std::complex<double>> ritz_values;

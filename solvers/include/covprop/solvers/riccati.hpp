@@ -59,7 +59,7 @@ struct RiccatiOptions {
   /// Scale the state by a diagonal D of powers of 2, P = D Pt D, before any method when the
   /// problem is badly scaled (state scales spread over 2^16, or a scalar model's ||P|| beyond
   /// about 1e+-12); exact, undone on return, and the residual, rcond and error bound are the
-  /// original problem's. A well-scaled problem is solved unchanged. docs/riccati.md#scaling.
+  /// original problem's. A well-scaled problem is solved unchanged. `docs/riccati.md#scaling`.
   bool balance = true;
   /// 0 = TBB's default (all cores), 1 = serial, k > 1 = at most k threads (the
   /// double-double residual; BLAS threads are OpenBLAS's own). Results never depend on it.
