@@ -366,10 +366,11 @@ TEST(LowRank, IdentityResidualAgreesWithTheQrRouteAndTheDenseResidual) {
       EXPECT_FALSE(sq.residual_by_identity) << what;
       EXPECT_TRUE(si.exact_residual && sq.exact_residual) << what;
       EXPECT_EQ(Zi, Zq) << what;  // the route changes the report, not the factor
-      // The identity route when it takes fewer flops (LowRankOptions::residual_identity):
-      // here all but the compressed 1e-10 run (259 ADI columns, 132 kept).
+      // The identity route when it takes fewer flops (LowRankOptions::residual_identity): here
+      // every run (at 1e-10 compressed: 259 ADI columns, 132 kept).
       const double m = 7, c = si.columns_before_compression, k = si.rank, d = c - k;
-      const bool cheaper = (m + 2 * d) * (m + 2 * d) + c * d < (2 * k + m) * (2 * k + m);
+      const bool cheaper = 0.5 * (m + 2 * d) * (m + 2 * d) + c * d < (2 * k + m) * (2 * k + m);
+      EXPECT_TRUE(cheaper) << what;
       EXPECT_EQ(si.residual_by_identity, cheaper) << what << "\n" << si.FullReport();
       if (!cheaper) continue;
       if (compress) {
@@ -390,7 +391,7 @@ TEST(LowRank, IdentityResidualAgreesWithTheQrRouteAndTheDenseResidual) {
       }
     }
   }
-  EXPECT_GE(compressed_identity_runs, 1);
+  EXPECT_EQ(compressed_identity_runs, 2);
   // Complex shift pairs (a non-symmetric pencil) and the discrete equation: the QR route.
   const SparseMatrix C = ConvectionDiffusion(10, 60.0, 35.0);
   const Matrix B = test::RandomNormal(C.rows(), 2, 7);

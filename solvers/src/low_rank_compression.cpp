@@ -98,11 +98,12 @@ bool AdiSolver::IdentityRoute(Eigen::Index c, Eigen::Index keep) const {
       !real_steps_only_ ||
       w_final_.cols() != B0_.cols())
     return false;
-  // Flops: QR of [W, A Z_d, E Z_d] plus Z V_d, against the QR of [A Z, E Z, B] (the sparse
-  // products and the probes are lower order).
+  // Flops (over 2 n): the Gram matrix of [W, A Z_d, E Z_d] plus Z V_d, against the QR of
+  // [A Z, E Z, B]. Left out: the sparse products and the 16 probes (8 n 16 c flops, a tenth of
+  // the QR at rail scale).
   const double m = static_cast<double>(B0_.cols()), d = static_cast<double>(c - keep),
                r = static_cast<double>(keep), cc = static_cast<double>(c);
-  return (m + 2 * d) * (m + 2 * d) + cc * d < (2 * r + m) * (2 * r + m);
+  return 0.5 * (m + 2 * d) * (m + 2 * d) + cc * d < (2 * r + m) * (2 * r + m);
 }
 
 void AdiSolver::Compress(double est, ChunkedFactor* Zp, Gram* gramp, Matrix* Zout,

@@ -63,20 +63,20 @@ double LowRankRelativeResidual(EquationKind kind, const SparseMatrix& A, const M
 
 namespace internal::lr {
 
-double AdiSolver::IdentityResidualNorm(const Matrix& Z, const Matrix& D,
+double AdiSolver::IdentityResidualNorm(const Matrix& Z, const Matrix& D, double gram_floor,
                                        double* discrepancy) const {
   const Eigen::Index n = Z.rows(), m = w_final_.cols(), d = D.cols();
   const SparseMatrix* E = E0_;
-  // R_id = W W^T - (A D (E D)^T + E D (A D)^T) = U M U^T with U = [W, A D, E D]: with
-  // U = Q T, ||R_id||_F = ||T M T^T||_F.
+  // R_id = W W^T - (A D (E D)^T + E D (A D)^T) = U M U^T with U = [W, A D, E D].
   Matrix U(n, m + 2 * d);
   AdviseHugePages(U.data(), U.size());
   U.leftCols(m) = w_final_;
   SparseTimesDense(A0_, D, U.middleCols(m, d));
   if (E) SparseTimesDense(*E, D, U.rightCols(d));
   else U.rightCols(d) = D;
-  // Probes first (U's blocks are overwritten by the QR): for Gaussian Omega (n x s, fixed
-  // seed), R(Z Z^T) Omega formed directly from Z, and R_id Omega from W and D.
+  // Probes first (U's blocks are rescaled and may be overwritten by a QR below): for Gaussian
+  // Omega (n x s, fixed seed), R(Z Z^T) Omega formed directly from Z, and R_id Omega from W
+  // and D.
   constexpr int kProbes = 16;
   std::mt19937_64 rng(0x5eed1d);
   std::normal_distribution<double> gauss;
@@ -104,6 +104,38 @@ double AdiSolver::IdentityResidualNorm(const Matrix& Z, const Matrix& D,
   // so ||R - R_id||_F <= 5 ||(R - R_id) Omega||_F / sqrt(s) except with probability
   // P(chi^2_16 < 16/25) <= (t e^(1-t))^8 = 1.4e-8 (t = 1/25, the Chernoff bound).
   *discrepancy = 5.0 * (direct - ident).norm() / std::sqrt(static_cast<double>(kProbes));
+  // ||R_id||_F^2 = tr((G M)^2) from the Gram matrix G = U^T U (M = diag(I, -J), J swapping the
+  // A D and E D blocks), half the flops of a QR. Unlike the QR route's terms A Z (E Z)^T, of
+  // the size of ||A X E||, these are of the residual's own size (W W^T is the ADI residual,
+  // D D^T what compression dropped), so there is little cancellation: with A D and E D scaled
+  // to equal norms (R_id depends on their products only), the rounding of G moves
+  // ||R_id||_F^2 by at most about 2 n eps T^2, T = ||W||_F^2 + 2 ||A D||_F ||E D||_F. The
+  // value is kept when that moves ||R_id|| by at most 1e-3 of max(||R_id||, floor); else the
+  // QR of U.
+  const double na = U.middleCols(m, d).norm(), ne = U.rightCols(d).norm();
+  if (na > 0.0 && ne > 0.0) {
+    const double scale = std::sqrt(na / ne);
+    U.middleCols(m, d) /= scale;
+    U.rightCols(d) *= scale;
+  }
+  const double terms = w_final_.squaredNorm() + 2.0 * na * ne;
+  const Eigen::Index k = m + 2 * d;
+  Matrix G(k, k);
+  if (k > 0) {
+    const int ni = static_cast<int>(n), ki = static_cast<int>(k);
+    const double one = 1.0, zero = 0.0;
+    dsyrk_("L", "T", &ki, &ni, &one, U.data(), &ni, &zero, G.data(), &ki);  // Eigen's blas.h
+    G.triangularView<Eigen::StrictlyUpper>() = G.transpose();
+  }
+  Matrix K(k, k);
+  K.leftCols(m) = G.leftCols(m);
+  K.middleCols(m, d) = -G.rightCols(d);
+  K.rightCols(d) = -G.middleCols(m, d);
+  const double rid2 = (K.array() * K.transpose().array()).sum();
+  const double rid = std::sqrt(std::max(rid2, 0.0));
+  const double wobble =
+      std::sqrt(2.0 * static_cast<double>(n) * std::numeric_limits<double>::epsilon()) * terms;
+  if (std::isfinite(rid) && wobble <= 1e-3 * std::max(rid, gram_floor)) return rid;
   Matrix T;
   if (!HouseholderTriangle(&U, &T)) return std::numeric_limits<double>::quiet_NaN();
   const auto Tw = T.leftCols(m), T1 = T.middleCols(m, d), T2 = T.rightCols(d);
@@ -123,8 +155,8 @@ void AdiSolver::ReportResidual(const Matrix& Z, double est, double pnorm, double
       // The identity route, kept when the probes confirm it to 5 % (of the residual, or of
       // the tolerance when the residual is far below it).
       double discrepancy = 0.0;
-      const double rid = IdentityResidualNorm(Z, *dropped, &discrepancy);
       const double floor = opt_.tolerance * (opt_.contract_residual ? den_out : nq_);
+      const double rid = IdentityResidualNorm(Z, *dropped, floor, &discrepancy);
       if (std::isfinite(rid) && discrepancy <= 0.05 * std::max(rid, floor)) {
         r = rid;
         s_.residual_by_identity = true;

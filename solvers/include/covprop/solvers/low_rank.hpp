@@ -87,10 +87,11 @@ struct LowRankOptions {
   bool exact_residual = true;
   /// With exact_residual, for a continuous equation iterated with real shifts only (symmetric
   /// pencils): evaluate it by the ADI identity R(Z Z^T) = W W^T - (A D (E D)^T + E D (A D)^T)
-  /// (W the last ADI residual factor, D the directions compression dropped; QR of the
-  /// narrower [W, A D, E D]) when that takes fewer flops, and keep it only when 16 Gaussian
-  /// probes of the returned Z confirm it to 5 % of max(residual, tolerance level) (else the
-  /// QR of [A Z, E Z, B]). False: always the QR. `docs/low-rank-adi.md#exact-residual`.
+  /// (W the last ADI residual factor, D the directions compression dropped; from the Gram
+  /// matrix of the narrower [W, A D, E D], whose terms are of the residual's size) when that
+  /// takes fewer flops, and keep it only when 16 Gaussian probes of the returned Z confirm it
+  /// to 5 % of max(residual, tolerance level) (else the QR of [A Z, E Z, B]). False: always
+  /// the QR. `docs/low-rank-adi.md#exact-residual`.
   bool residual_identity = true;
   /// Use CHOLMOD when A and E are symmetric and the shifted matrix is definite; else UMFPACK.
   bool allow_cholesky = true;

@@ -130,9 +130,11 @@ class AdiSolver {
   void ReportResidual(const Matrix& Z, double est, double pnorm, double pnorm_out,
                       const Matrix* dropped);
   // ||W W^T - (A D (E D)^T + E D (A D)^T)||_F for D = dropped (the residual of Z Z^T by the ADI
-  // identity), and in *discrepancy a probabilistic bound on its distance from the directly
-  // evaluated residual of Z Z^T (Gaussian probes).
-  double IdentityResidualNorm(const Matrix& Z, const Matrix& dropped, double* discrepancy) const;
+  // identity; from the Gram matrix of [W, A D, E D] when its rounding allows, relative to
+  // max(value, floor), else its QR), and in *discrepancy a probabilistic bound on its distance
+  // from the directly evaluated residual of Z Z^T (Gaussian probes).
+  double IdentityResidualNorm(const Matrix& Z, const Matrix& dropped, double floor,
+                              double* discrepancy) const;
 
   EquationKind kind_;
   const SparseMatrix& A0_;
