@@ -132,14 +132,20 @@ void ExpectTruthInsideIntervals(const AllanFitSummary& fit, const std::vector<Al
     }
 }
 
+// A navigation-grade gyro: ARW 0.003 deg/sqrt(h), a 0.01 deg/h Gauss–Markov bias of 300 s,
+// RRW 0.03 deg/h/sqrt(h) (in rad and s).
+std::vector<AllanTerm> NavigationGradeGyro() {
+  return {{K::kWhite, {7.6e-13}, {}},
+          {K::kGaussMarkov, {4.85e-8, 300.0}, {}},
+          {K::kRateRandomWalk, {5.9e-18}, {}}};
+}
+
 TEST(AllanFit, CorrelationTimeStaysInsideTheDataTauRange) {
   // A navigation-grade gyro (ARW 0.003 deg/sqrt(h), a 0.01 deg/h Gauss–Markov bias of 300 s,
   // RRW 0.03 deg/h/sqrt(h)), seed 19: the fit used to collapse the correlation time to 6e-4 s
   // (below the first tau, 0.01 s, where the term is white noise) with sigma 100 times the
   // truth, trading it against the white noise, whose truth fell outside its interval.
-  const std::vector<AllanTerm> truth = {{K::kWhite, {7.6e-13}, {}},
-                                        {K::kGaussMarkov, {4.85e-8, 300.0}, {}},
-                                        {K::kRateRandomWalk, {5.9e-18}, {}}};
+  const std::vector<AllanTerm> truth = NavigationGradeGyro();
   const AllanDataSummary data = Simulated(19, truth);
   const AllanFitSummary fit = FitAllanModel(data, 0, ParseAllanModelKind("gyro"));
   ASSERT_EQ(fit.status, Status::kSuccess) << fit.message;
@@ -155,9 +161,7 @@ TEST(AllanFit, ATermFittedZeroLeavesTheWeightsFinite) {
   // out (sigma = tau_c = 0). Its 0/0 spectrum made the correlation matrix of the tau points NaN,
   // and the fit reported success with chi2 = inf and no intervals. Now the term is left out of
   // the matrix, chi2 is that of a good fit, and the rate random walk's truth is inside.
-  const std::vector<AllanTerm> truth = {{K::kWhite, {7.6e-13}, {}},
-                                        {K::kGaussMarkov, {4.85e-8, 300.0}, {}},
-                                        {K::kRateRandomWalk, {5.9e-18}, {}}};
+  const std::vector<AllanTerm> truth = NavigationGradeGyro();
   const AllanDataSummary data = Simulated(5, truth);
   const AllanFitSummary fit = FitAllanModel(data, 0, ParseAllanModelKind("gyro"));
   ASSERT_EQ(fit.status, Status::kSuccess) << fit.message;

@@ -113,6 +113,21 @@ const Rail& Rail371() {
   return rail;
 }
 
+// Rail 371 (E given) solved with two option sets, both required to succeed.
+struct RailPair {
+  Matrix Z[2];
+  LowRankSummary s[2];
+};
+void SolveRail371Pair(const LowRankOptions& first, const LowRankOptions& second, RailPair* out) {
+  const Rail& r = Rail371();
+  const LowRankOptions* options[2] = {&first, &second};
+  for (int k = 0; k < 2; ++k) {
+    out->s[k] = SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &out->Z[k],
+                                     *options[k], &r.E);
+    ASSERT_EQ(out->s[k].status, Status::kSuccess) << out->s[k].FullReport();
+  }
+}
+
 bool HasComplexShift(const LowRankSummary& s) {
   for (const auto& p : s.shifts)
     if (p.imag() != 0.0) return true;
@@ -269,13 +284,10 @@ TEST(LowRank, CompressionKeepsTheResidual) {
   const Rail& r = Rail371();
   LowRankOptions plain = Strict(), compressed = Strict();
   plain.compress = false;
-  Matrix Zp, Zc;
-  const LowRankSummary sp =
-      SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zp, plain, &r.E);
-  const LowRankSummary sc =
-      SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zc, compressed, &r.E);
-  ASSERT_EQ(sp.status, Status::kSuccess);
-  ASSERT_EQ(sc.status, Status::kSuccess);
+  RailPair run;
+  ASSERT_NO_FATAL_FAILURE(SolveRail371Pair(plain, compressed, &run));
+  const Matrix &Zp = run.Z[0], &Zc = run.Z[1];
+  const LowRankSummary &sp = run.s[0], &sc = run.s[1];
   EXPECT_EQ(sp.rank, sp.columns_before_compression);
   EXPECT_LT(sc.rank, sp.rank);  // the ADI columns are far from independent
   // The ADI estimate met 1e-12; the exact residual has a rounding floor of a few 1e-12 here.
@@ -355,13 +367,10 @@ TEST(LowRank, IdentityResidualAgreesWithTheQrRouteAndTheDenseResidual) {
       id.tolerance = qr.tolerance = tol;
       id.compress = qr.compress = compress;
       qr.residual_identity = false;
-      Matrix Zi, Zq;
-      const LowRankSummary si =
-          SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zi, id, &r.E);
-      const LowRankSummary sq =
-          SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zq, qr, &r.E);
-      ASSERT_EQ(si.status, Status::kSuccess) << si.FullReport();
-      ASSERT_EQ(sq.status, Status::kSuccess) << sq.FullReport();
+      RailPair run;
+      ASSERT_NO_FATAL_FAILURE(SolveRail371Pair(id, qr, &run));
+      const Matrix &Zi = run.Z[0], &Zq = run.Z[1];
+      const LowRankSummary &si = run.s[0], &sq = run.s[1];
       const std::string what = "tol " + std::to_string(tol) + (compress ? " compressed" : "");
       EXPECT_FALSE(sq.residual_by_identity) << what;
       EXPECT_TRUE(si.exact_residual && sq.exact_residual) << what;
@@ -419,13 +428,10 @@ TEST(LowRank, FactorSpanningSeveralChunksCompressesCorrectly) {
   LowRankOptions plain = Strict(), compressed = Strict();
   plain.compress = false;
   plain.exact_residual = compressed.exact_residual = true;
-  Matrix Zp, Zc;
-  const LowRankSummary sp =
-      SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zp, plain, &r.E);
-  const LowRankSummary sc =
-      SolveLowRankLyapunov(EquationKind::kContinuous, r.A, r.B, &Zc, compressed, &r.E);
-  ASSERT_EQ(sp.status, Status::kSuccess) << sp.FullReport();
-  ASSERT_EQ(sc.status, Status::kSuccess) << sc.FullReport();
+  RailPair run;
+  ASSERT_NO_FATAL_FAILURE(SolveRail371Pair(plain, compressed, &run));
+  const Matrix &Zp = run.Z[0], &Zc = run.Z[1];
+  const LowRankSummary &sp = run.s[0], &sc = run.s[1];
   ASSERT_GT(sp.columns_before_compression, 2 * 126);
   EXPECT_EQ(Zp.cols(), sp.columns_before_compression);
   const Matrix Q = r.B * r.B.transpose();
